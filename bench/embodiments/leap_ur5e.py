@@ -1,0 +1,60 @@
+"""Right LEAP hand on a UR5e.
+
+The paper used a FANUC LR Mate, which has no public MuJoCo model; the UR5e is the
+nearest 6-DoF arm in MuJoCo Menagerie. The LEAP mount sits on the back of the palm,
+so the flange axis is the palm normal: mount transform = hand root 8.5 cm back along
+the flange axis so the palm's back plate meets the flange, no rotation beyond Menagerie's.
+"""
+
+from bench.embodiments.spec import EmbodimentSpec, FingerSpec
+
+LEAP_UR5E = EmbodimentSpec(
+    name="leap_ur5e",
+    arm_robot="universal_robots_ur5e",
+    arm_file="ur5e.xml",
+    hand_robot="leap_hand",
+    hand_file="right_hand.xml",
+    flange_site="attachment_site",
+    mount_pos=(0.0, 0.0, -0.085),
+    mount_quat=(1.0, 0.0, 0.0, 0.0),
+    base_pos=(0.0, 0.0, 0.2),
+    home_arm=(2.9172, -1.428, 2.237, -2.38, -1.571, -1.7952),
+    fingers=(
+        FingerSpec(
+            name="thumb",
+            tip_body="th_ds",
+            tip_offset=(-0.0013, -0.0456, -0.0145),
+            middle_body="th_px",
+            contact_bodies=("th_px", "th_ds"),
+        ),
+        FingerSpec(
+            name="index",
+            tip_body="if_ds",
+            tip_offset=(-0.0013, -0.0336, 0.0145),
+            middle_body="if_md",
+            contact_bodies=("if_px", "if_md", "if_ds"),
+        ),
+        FingerSpec(
+            name="middle",
+            tip_body="mf_ds",
+            tip_offset=(-0.0013, -0.0336, 0.0145),
+            middle_body="mf_md",
+            contact_bodies=("mf_px", "mf_md", "mf_ds"),
+        ),
+        FingerSpec(
+            name="ring",
+            tip_body="rf_ds",
+            tip_offset=(-0.0013, -0.0336, 0.0145),
+            middle_body="rf_md",
+            contact_bodies=("rf_px", "rf_md", "rf_ds"),
+        ),
+    ),
+    palm_body="palm",
+    palm_offset=(-0.05, -0.035, -0.035),
+    palm_quat=(0.70710678, 0.0, 0.70710678, 0.0),
+    alpha=1.6,
+    fingertip_span=0.0,
+    arm_velocity_limits=(3.14, 3.14, 3.14, 3.14, 3.14, 3.14),
+    hand_velocity_limit=6.0,
+    object_xy=(0.5, 0.1),
+)

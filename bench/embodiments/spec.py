@@ -1,0 +1,121 @@
+"""What an embodiment (a right hand mounted on an arm) declares.
+
+The paper's keypoints are two per finger, the fingertip and the finger's middle
+("dip") link, so ``N = 2 * n_fingers`` (8 for LEAP and Allegro, 10 for Shadow).
+Robot keypoints are ordered fingertips first (thumb, index, middle, ring[, little])
+then middles in the same finger order; the matching human keypoints in the
+21-keypoint MANO order are ``human_keypoint_indices``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from bench.human.demonstration import FINGER_MIDDLES, FINGERTIPS
+
+FINGER_ORDER = ("thumb", "index", "middle", "ring", "little")
+
+
+@dataclass(frozen=True, kw_only=True)
+class FingerSpec:
+    """One robot finger.
+
+    Attributes:
+        name: Which human finger it stands for (one of FINGER_ORDER).
+        tip_body: Hand-model body carrying the fingertip keypoint.
+        tip_offset: Fingertip keypoint in ``tip_body``'s frame (m): the pad centre.
+        middle_body: Body whose origin is the finger's middle ("dip") keypoint.
+        contact_bodies: Bodies whose geoms count as this finger touching the object.
+    """
+
+    name: str
+    tip_body: str
+    tip_offset: tuple[float, float, float]
+    middle_body: str
+    contact_bodies: tuple[str, ...]
+
+    @property
+    def human_tip(self) -> int:
+        return FINGERTIPS[FINGER_ORDER.index(self.name)]
+
+    @property
+    def human_middle(self) -> int:
+        return FINGER_MIDDLES[FINGER_ORDER.index(self.name)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class EmbodimentSpec:
+    """A right dexterous hand on an arm, placed beside the table.
+
+    Frames: the table frame has z up and its origin on the table top; the arm base sits
+    at ``base_pos`` (on a pedestal above the table top, which physics.md found necessary
+    so the wrist clears the table in low grasps).
+
+    Attributes:
+        name: Registry name.
+        arm_robot, arm_file: Menagerie folder and XML of the arm.
+        hand_robot, hand_file: Menagerie folder and XML of the right hand.
+        flange_site: Arm site the hand is mounted at (created if ``flange_site_pose`` is set).
+        flange_site_pose: (body, pos, wxyz quat) of a flange site to create when the arm has none.
+        mount_pos, mount_quat: Hand root pose in the flange-site frame (the mount transform).
+        base_pos, base_quat: Arm base pose in the table frame.
+        home_arm: Arm joint angles of the home keyframe (hand above the table).
+        home_hand: Hand joint angles of the home keyframe (open hand); zeros if None.
+        fingers: Fingers, thumb first.
+        palm_body, palm_offset, palm_quat: Body and pose of the palm-centre site used by IK,
+            in the operator-frame convention: x = palm normal (out of the palm), y = towards
+            the thumb, z = wrist to fingertips.
+        alpha: Robot/human hand scale of the paper (1.6 LEAP and Allegro, 1.2 Shadow).
+        fingertip_span: Measured thumb-to-little (or ring) fingertip span of the open hand (m).
+        arm_velocity_limits: Per arm joint velocity limit (rad/s), from the manufacturer.
+        hand_velocity_limit: Velocity limit of every hand joint (rad/s).
+        object_xy: Default object position on the table (table frame, m).
+        hand_kp_scale: Factor on the Menagerie hand position gains (and joint damping).
+        collision_excludes: Body pairs (unprefixed, arm or hand) whose contacts are excluded.
+        limit_overrides: Joint range overrides (unprefixed joint name -> (lo, hi)),
+            e.g. to bound unlimited continuous joints for IK.
+    """
+
+    name: str
+    arm_robot: str
+    arm_file: str
+    hand_robot: str
+    hand_file: str
+    flange_site: str
+    mount_pos: tuple[float, float, float]
+    mount_quat: tuple[float, float, float, float]
+    base_pos: tuple[float, float, float]
+    home_arm: tuple[float, ...]
+    fingers: tuple[FingerSpec, ...]
+    palm_body: str
+    palm_offset: tuple[float, float, float]
+    palm_quat: tuple[float, float, float, float]
+    alpha: float
+    fingertip_span: float
+    arm_velocity_limits: tuple[float, ...]
+    hand_velocity_limit: float
+    object_xy: tuple[float, float]
+    base_quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    flange_site_pose: (
+        tuple[str, tuple[float, float, float], tuple[float, float, float, float]] | None
+    ) = None
+    home_hand: tuple[float, ...] | None = None
+    hand_kp_scale: float = 1.0
+    collision_excludes: tuple[tuple[str, str], ...] = ()
+    limit_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def num_fingers(self) -> int:
+        return len(self.fingers)
+
+    @property
+    def num_keypoints(self) -> int:
+        """N = 2 x n_fingers."""
+        return 2 * len(self.fingers)
+
+    @property
+    def human_keypoint_indices(self) -> tuple[int, ...]:
+        """MANO indices matching the robot keypoints: fingertips, then middles."""
+        return tuple(f.human_tip for f in self.fingers) + tuple(
+            f.human_middle for f in self.fingers
+        )
