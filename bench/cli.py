@@ -28,6 +28,7 @@ import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from bench.embodiments import EMBODIMENTS
 from bench.errors import BenchError
@@ -156,7 +157,9 @@ def check_object(embodiment: str, object_name: str, config: SceneConfig) -> Chec
     drift_mm = float(np.linalg.norm(after - before)) * 1000.0
     error = None
     if not np.isfinite(drift_mm) or drift_mm > MAX_DRIFT_MM:
-        error = f"object drifted {drift_mm:.1f} mm (> {MAX_DRIFT_MM:g} mm) while the hand held still"
+        error = (
+            f"object drifted {drift_mm:.1f} mm (> {MAX_DRIFT_MM:g} mm) while the hand held still"
+        )
     return CheckRow(
         object=object_name,
         build_s=build_s,
@@ -186,7 +189,9 @@ def format_table(rows: list[CheckRow]) -> str:
     widths = [max(len(row[i]) for row in [header, *lines]) for i in range(len(header))]
 
     def fmt(row: tuple[str, ...]) -> str:
-        cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(row[1:], widths[1:])]
+        cells = [row[0].ljust(widths[0])] + [
+            c.rjust(w) for c, w in zip(row[1:], widths[1:], strict=True)
+        ]
         return "  ".join(cells)
 
     rule = "  ".join("-" * w for w in widths)
@@ -216,11 +221,12 @@ def run_scene_check(cfg: DictConfig) -> int:
         f"hold home pose {HOLD_SECONDS:g} s"
     )
     rows = []
-    progress = tqdm(objects, desc=f"scene check {embodiment}", unit="object", file=sys.stderr)
-    for name in progress:
-        progress.set_postfix_str(name)
-        rows.append(check_object(embodiment, name, scene_config))
-    progress.close()
+    with logging_redirect_tqdm():  # log lines (e.g. CoACD progress) print above the bar
+        progress = tqdm(objects, desc=f"scene check {embodiment}", unit="object", file=sys.stderr)
+        for name in progress:
+            progress.set_postfix_str(name)
+            rows.append(check_object(embodiment, name, scene_config))
+        progress.close()
 
     failed = [r for r in rows if not r.ok]
     table = format_table(rows)

@@ -66,7 +66,8 @@ class EmbodimentSpec:
             in the operator-frame convention: x = palm normal (out of the palm), y = towards
             the thumb, z = wrist to fingertips.
         alpha: Robot/human hand scale of the paper (1.6 LEAP and Allegro, 1.2 Shadow).
-        fingertip_span: Measured thumb-to-little (or ring) fingertip span of the open hand (m).
+        fingertip_span: Largest fingertip-to-fingertip distance at the home (open) hand, measured
+            on the composed model (m); alpha itself follows the paper's standard values.
         arm_velocity_limits: Per arm joint velocity limit (rad/s), from the manufacturer.
         hand_velocity_limit: Velocity limit of every hand joint (rad/s).
         object_xy: Default object position on the table (table frame, m).

@@ -139,3 +139,29 @@ def run_scripted_grasp(
     rise = float(com[2] - com0[2])
     success = rise >= 0.10 and bool(contacts[0]) and bool(contacts[1:].any())
     return GraspOutcome(success=success, lift_height=rise, fingers_in_contact=tuple(bool(c) for c in contacts), ik_error=worst)
+
+
+def _four_finger_close(mcp: float, pip: float, abduction_first: bool, thumb: tuple[float, ...]) -> tuple[float, ...]:
+    finger = (0.0, mcp, pip, pip) if abduction_first else (mcp, 0.0, pip, pip)
+    return finger * 3 + thumb
+
+
+TOP_GRASPS: dict[str, GraspPlan] = {
+    # Palm down 5 mm above the object's top, fingers pointing away from the robot, the palm
+    # centre behind the centre of mass; found by the sweep reported in the README.
+    "leap_ur5e": GraspPlan(
+        palm_normal=(0.0, 0.0, -1.0),
+        finger_direction=(1.0, 0.0, 0.0),
+        closed_hand=_four_finger_close(1.3, 0.9, False, (1.5, 1.0, 0.6, 0.6)),
+        offset=(-0.03, 0.0, 0.0),
+        clearance=0.005,
+    ),
+    "allegro_gen3": GraspPlan(
+        palm_normal=(0.0, 0.0, -1.0),
+        finger_direction=(1.0, 0.0, 0.0),
+        closed_hand=_four_finger_close(1.3, 1.0, True, (1.2, 0.6, 0.8, 0.8)),
+        offset=(-0.05, 0.0, 0.0),
+        clearance=0.005,
+    ),
+}
+"""Scripted top grasps per embodiment. Shadow has none yet: see the README's solvability table."""
