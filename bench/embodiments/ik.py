@@ -129,7 +129,13 @@ class PalmIK:
         )
 
     def solve_multi_seed(
-        self, qpos: np.ndarray, target_pos: np.ndarray, target_quat: np.ndarray, seeds: int = 8, rng_seed: int = 0, **kwargs: float
+        self,
+        qpos: np.ndarray,
+        target_pos: np.ndarray,
+        target_quat: np.ndarray,
+        seeds: int = 8,
+        rng_seed: int = 0,
+        **kwargs: float,
     ) -> IKResult:
         """Like :meth:`solve`, from ``qpos`` and from ``seeds`` random arm configurations; the best result wins.
 
@@ -144,6 +150,9 @@ class PalmIK:
             q = np.asarray(qpos, float).copy()
             q[self.index.qpos_adr[: self.index.num_arm]] = rng.uniform(lo, hi)
             result = self.solve(q, target_pos, target_quat, **kwargs)
-            if result.position_error + 0.1 * result.rotation_error < best.position_error + 0.1 * best.rotation_error:
+            if (
+                result.position_error + 0.1 * result.rotation_error
+                < best.position_error + 0.1 * best.rotation_error
+            ):
                 best = result
         return best

@@ -43,5 +43,5 @@ SHADOW_UR10E = EmbodimentSpec(
     fingertip_span=0.155,
     arm_velocity_limits=(2.09, 2.09, 3.14, 3.14, 3.14, 3.14),
     hand_velocity_limit=3.0,
-    object_xy=(0.6, 0.0),
+    object_xy=(0.8, 0.0),
 )

@@ -88,7 +88,15 @@ def _surface_distance(scene: Scene, direction: np.ndarray) -> float:
 
 
 def run_scripted_grasp(
-    scene: Scene, plan: GraspPlan, settle: float = 0.5, move: float = 1.5, descend: float = 1.0, approach: float = 1.5, close: float = 1.0, lift: float = 2.0, hold: float = 2.0
+    scene: Scene,
+    plan: GraspPlan,
+    settle: float = 0.5,
+    move: float = 1.5,
+    descend: float = 1.0,
+    approach: float = 1.5,
+    close: float = 1.0,
+    lift: float = 2.0,
+    hold: float = 2.0,
 ) -> GraspOutcome:
     """Runs the scripted grasp on ``scene`` (reset first) and scores it."""
     scene.reset()
@@ -97,7 +105,11 @@ def run_scripted_grasp(
     fingers = np.asarray(plan.finger_direction, float)
     quat = _palm_quat(normal, fingers)
     com0, _ = scene.object_pose()
-    grasp = com0 + np.asarray(plan.offset) - normal * (_surface_distance(scene, -normal) + plan.clearance)
+    grasp = (
+        com0
+        + np.asarray(plan.offset)
+        - normal * (_surface_distance(scene, -normal) + plan.clearance)
+    )
     ik = PalmIK(scene.model, scene.index)
     n_arm = scene.index.num_arm
     qpos = scene.data.qpos.copy()
@@ -107,7 +119,9 @@ def run_scripted_grasp(
 
     def arm_at(position: np.ndarray, first: bool = False) -> np.ndarray:
         nonlocal worst
-        result = ik.solve_multi_seed(qpos, position, quat) if first else ik.solve(qpos, position, quat)
+        result = (
+            ik.solve_multi_seed(qpos, position, quat) if first else ik.solve(qpos, position, quat)
+        )
         qpos[scene.index.qpos_adr[:n_arm]] = result.arm_q
         worst = max(worst, result.position_error)
         return result.arm_q
@@ -138,10 +152,17 @@ def run_scripted_grasp(
     contacts = scene.finger_contacts()
     rise = float(com[2] - com0[2])
     success = rise >= 0.10 and bool(contacts[0]) and bool(contacts[1:].any())
-    return GraspOutcome(success=success, lift_height=rise, fingers_in_contact=tuple(bool(c) for c in contacts), ik_error=worst)
+    return GraspOutcome(
+        success=success,
+        lift_height=rise,
+        fingers_in_contact=tuple(bool(c) for c in contacts),
+        ik_error=worst,
+    )
 
 
-def _four_finger_close(mcp: float, pip: float, abduction_first: bool, thumb: tuple[float, ...]) -> tuple[float, ...]:
+def _four_finger_close(
+    mcp: float, pip: float, abduction_first: bool, thumb: tuple[float, ...]
+) -> tuple[float, ...]:
     finger = (0.0, mcp, pip, pip) if abduction_first else (mcp, 0.0, pip, pip)
     return finger * 3 + thumb
 
@@ -163,5 +184,12 @@ TOP_GRASPS: dict[str, GraspPlan] = {
         offset=(-0.05, 0.0, 0.0),
         clearance=0.005,
     ),
+    "shadow_ur10e": GraspPlan(
+        palm_normal=(0.0, 0.0, -1.0),
+        finger_direction=(1.0, 0.0, 0.0),
+        closed_hand=(0.0, 0.0) + (0.0, 1.5, 1.3, 1.04) * 3 + (0.3, 0.0, 1.5, 1.3, 1.04) + (1.0, 1.2, 0.0, 0.5, 0.5),
+        offset=(-0.04, 0.0, 0.0),
+        clearance=0.0,
+    ),
 }
-"""Scripted top grasps per embodiment. Shadow has none yet: see the README's solvability table."""
+"""Scripted top grasps per embodiment (hand joint order as in each embodiment's model)."""

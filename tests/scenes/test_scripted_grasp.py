@@ -12,6 +12,8 @@ CASES = [
     ("leap_ur5e", "004_sugar_box"),
     ("allegro_gen3", "005_tomato_soup_can"),
     ("allegro_gen3", "025_mug"),
+    ("shadow_ur10e", "005_tomato_soup_can"),
+    ("shadow_ur10e", "025_mug"),
 ]
 
 
@@ -27,9 +29,8 @@ def test_scripted_top_grasp_lifts_and_holds(embodiment: str, object_name: str) -
     assert outcome.success
 
 
-def test_every_embodiment_but_shadow_has_a_scripted_grasp() -> None:
-    # Shadow on the UR10e has no working scripted grasp yet (README, "Solvability").
-    assert set(TOP_GRASPS) == set(EMBODIMENTS.names()) - {"shadow_ur10e"}
+def test_every_builtin_embodiment_has_a_scripted_grasp() -> None:
+    assert {"leap_ur5e", "allegro_gen3", "shadow_ur10e"} <= set(TOP_GRASPS) <= set(EMBODIMENTS.names())
 
 
 def test_a_grasp_that_misses_is_scored_as_failure() -> None:
