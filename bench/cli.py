@@ -26,6 +26,7 @@ from typing import Any, Literal, get_args, get_origin, get_type_hints
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
@@ -54,6 +55,10 @@ MAX_DRIFT_MM = 10.0
 
 class ConfigError(BenchError, ValueError):
     """A config value is invalid (unknown key, value outside its allowed set, missing folder)."""
+
+
+class SceneCheckFailed(BenchError, RuntimeError):
+    """A multirun job's scene check failed (a single run exits with its status instead)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -254,5 +259,10 @@ def run_scene_check(cfg: DictConfig) -> int:
 def main(cfg: DictConfig) -> None:
     """Entry point of ``python -m bench``: the scene check until the evaluation harness lands."""
     status = run_scene_check(cfg)
-    if status:
-        sys.exit(status)
+    if not status:
+        return
+    if HydraConfig.get().mode == RunMode.MULTIRUN:
+        # sys.exit would end the whole sweep; an exception fails only this job, and Hydra
+        # exits non-zero once every job has run.
+        raise SceneCheckFailed(f"scene check failed with exit status {status}; see above")
+    sys.exit(status)

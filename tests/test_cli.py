@@ -10,14 +10,19 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
+import bench.cli
 from bench.cli import (
     CONF_DIR,
     MAX_DRIFT_MM,
+    CheckRow,
     ConfigError,
     export_menagerie_root,
+    format_table,
+    run_scene_check,
     scene_config_from_cfg,
 )
 from bench.embodiments import EMBODIMENTS
+from bench.errors import SimulationUnstableError
 from bench.objects import OBJECT_SETS, UNSEEN_OBJECTS
 from bench.scenes.table_top import SceneConfig
 
@@ -27,7 +32,14 @@ def run_bench(tmp_path: Path, *overrides: str, timeout: float = 300) -> subproce
     env = dict(os.environ, BENCH_CACHE_DIR=str(tmp_path / "cache"))
     env.pop("HYDRA_FULL_ERROR", None)
     return subprocess.run(
-        [sys.executable, "-m", "bench", *overrides, f"hydra.run.dir={tmp_path / 'run'}"],
+        [
+            sys.executable,
+            "-m",
+            "bench",
+            *overrides,
+            f"hydra.run.dir={tmp_path / 'run'}",
+            f"hydra.sweep.dir={tmp_path / 'multirun'}",
+        ],
         cwd=tmp_path,
         env=env,
         capture_output=True,
@@ -92,6 +104,18 @@ def test_bad_names_fail_before_any_scene_is_built(tmp_path, override, message, v
     assert not (tmp_path / "cache" / "objects").exists()
 
 
+@pytest.mark.slow
+def test_multirun_failure_fails_only_its_job(tmp_path):
+    proc = run_bench(
+        tmp_path, "-m", "embodiment.name=foo,allegro_gen3", "objects=unseen", "scene.collision=hull"
+    )
+    assert proc.returncode != 0  # Hydra exits non-zero once every job has run
+    assert "Unknown embodiment 'foo'" in proc.stderr
+    assert "SceneCheckFailed" in proc.stderr
+    assert f"{len(UNSEEN_OBJECTS)} OK, 0 FAIL" in proc.stdout  # the second job still ran
+    assert (tmp_path / "multirun" / "1" / "scene_check.txt").is_file()
+
+
 def test_help_lists_config_groups(tmp_path):
     proc = run_bench(tmp_path, "--help")
     assert proc.returncode == 0, proc.stderr
@@ -143,3 +167,36 @@ def test_menagerie_root_is_exported(tmp_path, monkeypatch):
     assert os.environ["MENAGERIE_ROOT"] == str(tmp_path.resolve() / "menagerie")
     with pytest.raises(ConfigError, match="is not a folder"):
         export_menagerie_root(tmp_path / "missing")
+
+
+def test_a_failing_object_is_a_fail_row_and_exit_status_1(monkeypatch, capsys):
+    def broken_scene(embodiment, object, config=None):
+        raise SimulationUnstableError(f"exploded with {object}")
+
+    monkeypatch.setattr(bench.cli, "make_scene", broken_scene)
+    cfg = OmegaConf.create(
+        {
+            "embodiment": {"name": "leap_ur5e", "menagerie_root": None},
+            "objects": {"name": "unseen"},
+            "scene": OmegaConf.load(CONF_DIR / "scene" / "default.yaml"),
+            "seed": 0,
+        }
+    )
+    assert run_scene_check(cfg) == 1
+    out = capsys.readouterr().out
+    assert "0 OK, 4 FAIL" in out
+    for name in UNSEEN_OBJECTS:
+        assert f"FAIL {name}: SimulationUnstableError: exploded with {name}" in out
+
+
+def test_format_table_aligns_ok_and_failed_rows():
+    rows = [
+        CheckRow(object="a_long_object_name", error="boom"),
+        CheckRow(
+            object="b", build_s=1.234, steps_per_s=456.7, drift_mm=0.5, contacts=1, n_fingers=5
+        ),
+    ]
+    lines = format_table(rows).splitlines()
+    assert len({len(line) for line in lines}) == 1  # fixed width
+    assert lines[2].split() == ["a_long_object_name", "-", "-", "-", "-", "FAIL"]
+    assert lines[3].split() == ["b", "1.23", "457", "0.50", "1/5", "OK"]

@@ -35,7 +35,8 @@ ALLEGRO_GEN3 = EmbodimentSpec(
     mount_pos=(0.0, 0.0, 0.095),
     mount_quat=(1.0, 0.0, 0.0, 0.0),
     base_pos=(0.0, 0.0, 0.2),
-    home_arm=(-0.229, 0.554, -2.8042, -1.824, -0.244, -0.804, 0.231),
+    home_arm=(0.0043, 0.4633, -0.0838, 1.3943, -3.1027, -1.2852, -0.0825),
+    home_hand=(0.0,) * 12 + (0.2634, 0.0, 0.0, 0.0),
     fingers=(
         _finger("thumb", "th"),
         _finger("index", "ff"),
@@ -45,6 +46,7 @@ ALLEGRO_GEN3 = EmbodimentSpec(
     palm_body="palm",
     palm_offset=(0.01, 0.0, -0.04),
     palm_quat=(1.0, 0.0, 0.0, 0.0),
+    settling_time=0.3,
     alpha=1.6,
     fingertip_span=0.298,
     arm_velocity_limits=(1.39, 1.39, 1.39, 1.39, 1.22, 1.22, 1.22),

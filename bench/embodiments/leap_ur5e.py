@@ -2,8 +2,8 @@
 
 The paper used a FANUC LR Mate, which has no public MuJoCo model; the UR5e is the
 nearest 6-DoF arm in MuJoCo Menagerie. The LEAP mount sits on the back of the palm,
-so the flange axis is the palm normal: mount transform = hand root 8.5 cm back along
-the flange axis so the palm's back plate meets the flange, no rotation beyond Menagerie's.
+so the flange axis is the palm normal: mount transform = hand root 7 cm back along
+the flange axis so the palm's back plate clears the wrist (7 cm: at 8.5 cm the UR5e wrist_2 link overlapped the index base by 8 mm), no rotation beyond Menagerie's.
 """
 
 from bench.embodiments.spec import EmbodimentSpec, FingerSpec
@@ -15,10 +15,10 @@ LEAP_UR5E = EmbodimentSpec(
     hand_robot="leap_hand",
     hand_file="right_hand.xml",
     flange_site="attachment_site",
-    mount_pos=(0.0, 0.0, -0.085),
+    mount_pos=(0.0, 0.0, -0.07),
     mount_quat=(1.0, 0.0, 0.0, 0.0),
     base_pos=(0.0, 0.0, 0.2),
-    home_arm=(2.9172, -1.428, 2.237, -2.38, -1.571, -1.7952),
+    home_arm=(0.3403, -1.5958, -1.8654, -1.2511, 1.5707, -1.2305),
     fingers=(
         FingerSpec(
             name="thumb",
@@ -52,6 +52,7 @@ LEAP_UR5E = EmbodimentSpec(
     palm_body="palm",
     palm_offset=(-0.05, -0.035, -0.035),
     palm_quat=(0.70710678, 0.0, 0.70710678, 0.0),
+    settling_time=0.5,
     alpha=1.6,
     fingertip_span=0.284,
     arm_velocity_limits=(3.14, 3.14, 3.14, 3.14, 3.14, 3.14),

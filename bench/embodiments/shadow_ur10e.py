@@ -28,7 +28,7 @@ SHADOW_UR10E = EmbodimentSpec(
     mount_pos=(0.0, 0.0, 0.0),
     mount_quat=(0.70710678, 0.0, -0.70710678, 0.0),
     base_pos=(0.0, 0.0, 0.2),
-    home_arm=(2.1122, -2.028, 2.884, -0.859, 0.5412, 1.575),
+    home_arm=(0.7595, -0.9994, -2.5888, -2.695, -0.8111, 1.5708),
     fingers=(
         _finger("thumb", "th"),
         _finger("index", "ff"),
@@ -39,9 +39,11 @@ SHADOW_UR10E = EmbodimentSpec(
     palm_body="rh_palm",
     palm_offset=(0.0, -0.02, 0.05),
     palm_quat=(0.70710678, 0.0, 0.0, -0.70710678),
+    settling_time=0.45,
     alpha=1.2,
     fingertip_span=0.155,
     arm_velocity_limits=(2.09, 2.09, 3.14, 3.14, 3.14, 3.14),
     hand_velocity_limit=3.0,
     object_xy=(0.8, 0.0),
+    hand_kp_scale=2.0,
 )

@@ -72,6 +72,9 @@ class EmbodimentSpec:
         hand_velocity_limit: Velocity limit of every hand joint (rad/s).
         object_xy: Default object position on the table (table frame, m).
         hand_kp_scale: Factor on the Menagerie hand position gains (and joint damping).
+        settling_time: Documented PD settling time (s): a step of 0.2 rad on a hand joint or
+            0.1 rad on an arm joint is tracked to within 10 % in this time (measured by
+            tests/embodiments/test_embodiments.py).
         collision_excludes: Body pairs (unprefixed, arm or hand) whose contacts are excluded.
         limit_overrides: Joint range overrides (unprefixed joint name -> (lo, hi)),
             e.g. to bound unlimited continuous joints for IK.
@@ -102,6 +105,7 @@ class EmbodimentSpec:
     ) = None
     home_hand: tuple[float, ...] | None = None
     hand_kp_scale: float = 1.0
+    settling_time: float = 0.5
     collision_excludes: tuple[tuple[str, str], ...] = ()
     limit_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
 

@@ -141,7 +141,9 @@ def load_demonstration(path: str | os.PathLike[str]) -> Demonstration:
                 lift_frame=int(data["lift_frame"]),
                 hand_side=str(data["hand_side"]),  # type: ignore[arg-type]
                 source=str(data["source"]),
-                metadata=dict(zip(data["meta_keys"].tolist(), data["meta_values"].tolist(), strict=True)),
+                metadata=dict(
+                    zip(data["meta_keys"].tolist(), data["meta_values"].tolist(), strict=True)
+                ),
             )
     except DataFormatError:
         raise

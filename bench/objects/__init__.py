@@ -15,6 +15,7 @@ from bench.objects.mesh import (
     load_mesh,
     mesh_path,
     rest_height,
+    rest_orientation,
     surface_points,
 )
 
@@ -31,5 +32,6 @@ __all__ = [
     "mesh_path",
     "object_spec",
     "rest_height",
+    "rest_orientation",
     "surface_points",
 ]

@@ -32,7 +32,7 @@ CollisionMethod = Literal["coacd", "hull"]
 
 @dataclass(frozen=True, kw_only=True)
 class DecompositionConfig:
-    """CoACD settings. Defaults trade some fidelity for speed (see README: about 5-20 s a mesh).
+    """CoACD settings. Defaults trade some fidelity for speed (measured 1-97 s a mesh on 2 cores).
 
     Attributes:
         threshold: Concavity threshold; higher gives fewer, coarser parts.
@@ -151,12 +151,48 @@ def surface_points(name: str, count: int = 1024, scale: float = 1.0, seed: int =
     return points * scale
 
 
-def rest_height(name: str, scale: float = 1.0) -> float:
-    """Height of the YCB model-frame origin above the table when ``name`` rests upright.
+def _upright_is_stable(name: str) -> bool:
+    """The centre of mass projects inside the support polygon of the upright hull."""
+    from scipy.spatial import Delaunay
 
-    Objects rest in their YCB orientation (identity quaternion), lowest vertex on the table.
+    hull = load_mesh(name).convex_hull
+    vertices = hull.vertices
+    support = vertices[vertices[:, 2] < vertices[:, 2].min() + 0.002][:, :2]
+    if len(support) < 3:
+        return False
+    try:
+        return bool(Delaunay(support).find_simplex(hull.center_mass[:2]) >= 0)
+    except Exception:  # degenerate (collinear) support
+        return False
+
+
+@lru_cache(maxsize=64)
+def rest_orientation(name: str) -> np.ndarray:
+    """Orientation (wxyz) in which ``name`` rests on the table.
+
+    The YCB upright orientation (identity) when it is statically stable; otherwise the most
+    probable stable pose of the convex hull (``trimesh.poses.compute_stable_poses``).
+    Of the 20 objects only 052_extra_large_clamp needs the latter.
     """
-    return float(-load_mesh(name).bounds[0, 2] * scale)
+    if _upright_is_stable(name):
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    from scipy.spatial.transform import Rotation
+
+    hull = load_mesh(name).convex_hull
+    transforms, probabilities = trimesh.poses.compute_stable_poses(
+        hull, center_mass=hull.center_mass
+    )
+    x, y, z, w = Rotation.from_matrix(transforms[int(np.argmax(probabilities))][:3, :3]).as_quat()
+    return np.array([w, x, y, z])
+
+
+def rest_height(name: str, scale: float = 1.0) -> float:
+    """Height of the YCB model-frame origin above the table when ``name`` rests in :func:`rest_orientation`."""
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = rest_orientation(name)
+    vertices = Rotation.from_quat([x, y, z, w]).apply(load_mesh(name).vertices)
+    return float(-vertices[:, 2].min() * scale)
 
 
 def center_of_mass_offset(name: str, scale: float = 1.0) -> np.ndarray:

@@ -1,6 +1,7 @@
 """A scripted grasp-and-lift: the proof that a scene's task can be solved at all.
 
-Timeline at the control rate: settle, move above and descend to a pre-grasp pose ``standoff`` behind the
+Timeline at the control rate: settle, move in a straight line (palm position linear,
+orientation slerped) above a pre-grasp pose and descend to it ``standoff`` behind the
 grasp pose along the palm normal, approach, close the hand (a linear ramp of hand
 targets from open to ``closed_hand``), lift by ``lift`` metres, hold. Arm targets come
 from palm-site IK (mink) solved on the scene model, warm-started waypoint to waypoint.
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from bench.embodiments.ik import PalmIK
 from bench.scenes.table_top import Scene
@@ -31,8 +33,8 @@ class GraspPlan:
         clearance: Gap between palm site and object surface at the grasp (m).
         standoff: Pre-grasp distance back along the palm normal (m).
         lift: Lift height (m).
-        clear_above: The hand first moves (in joint space) to this height above the
-            pre-grasp, then descends in a straight line, so it never sweeps through the object.
+        clear_above: The hand first moves to this height above the pre-grasp, then
+            descends in a straight line, so it never sweeps through the object.
     """
 
     palm_normal: tuple[float, float, float]
@@ -117,24 +119,27 @@ def run_scripted_grasp(
     closed = np.asarray(plan.closed_hand, float)
     worst = 0.0
 
-    def arm_at(position: np.ndarray, first: bool = False) -> np.ndarray:
+    def arm_at(position: np.ndarray, orientation: np.ndarray = quat) -> np.ndarray:
         nonlocal worst
-        result = (
-            ik.solve_multi_seed(qpos, position, quat) if first else ik.solve(qpos, position, quat)
-        )
+        result = ik.solve(qpos, position, orientation)
         qpos[scene.index.qpos_adr[:n_arm]] = result.arm_q
         worst = max(worst, result.position_error)
         return result.arm_q
 
     steps = lambda seconds: max(1, round(seconds / scene.dt))  # noqa: E731
-    home_arm = scene.home[:n_arm]
     for _ in range(steps(settle)):
         scene.step(scene.home)
     pre = grasp - plan.standoff * normal
     above = pre + np.array([0, 0, plan.clear_above])
-    start = arm_at(above, first=True)
+    home_palm = scene.palm_position()
+    home_quat = np.zeros(4)
+    mujoco.mju_mat2Quat(home_quat, scene.data.site_xmat[scene.index.palm_site])
+    rotations = Slerp([0.0, 1.0], Rotation.from_quat([home_quat[[1, 2, 3, 0]], quat[[1, 2, 3, 0]]]))
     for k in range(1, steps(move) + 1):
-        scene.step(np.concatenate([home_arm + (start - home_arm) * k / steps(move), open_hand]))
+        frac = k / steps(move)
+        x, y, z, w = rotations(frac).as_quat()
+        target = arm_at(home_palm + (above - home_palm) * frac, np.array([w, x, y, z]))
+        scene.step(np.concatenate([target, open_hand]))
     for k in range(1, steps(descend) + 1):
         target = arm_at(above + (pre - above) * k / steps(descend))
         scene.step(np.concatenate([target, open_hand]))
@@ -187,7 +192,10 @@ TOP_GRASPS: dict[str, GraspPlan] = {
     "shadow_ur10e": GraspPlan(
         palm_normal=(0.0, 0.0, -1.0),
         finger_direction=(1.0, 0.0, 0.0),
-        closed_hand=(0.0, 0.0) + (0.0, 1.5, 1.3, 1.04) * 3 + (0.3, 0.0, 1.5, 1.3, 1.04) + (1.0, 1.2, 0.0, 0.5, 0.5),
+        closed_hand=(0.0, 0.0)
+        + (0.0, 1.5, 1.3, 1.04) * 3
+        + (0.3, 0.0, 1.5, 1.3, 1.04)
+        + (1.0, 1.2, 0.2, 0.7, 0.8),
         offset=(-0.04, 0.0, 0.0),
         clearance=0.0,
     ),

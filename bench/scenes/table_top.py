@@ -24,6 +24,7 @@ from bench.objects import (
     load_mesh,
     object_spec,
     rest_height,
+    rest_orientation,
 )
 
 
@@ -187,6 +188,14 @@ def build_scene_mjcf(
     return arena
 
 
+_BAD_STATE_WARNING_ENUMS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+_BAD_STATE_WARNINGS = np.array([int(w) for w in _BAD_STATE_WARNING_ENUMS])
+
+
 class Scene:
     """A compiled scene with its state. Create with :func:`make_scene`.
 
@@ -280,11 +289,18 @@ class Scene:
         pose = np.asarray(pose, float)
         if pose.shape == (3,):  # (x, y) is where the centre of mass goes, as physics.md advises
             x, y, yaw = pose
-            com = center_of_mass_offset(self.object_name, self.object_scale)
-            c, s = np.cos(yaw), np.sin(yaw)
-            origin_xy = np.array([x, y]) - np.array([[c, -s], [s, c]]) @ com[:2]
+            quat = np.zeros(4)
+            mujoco.mju_mulQuat(
+                quat,
+                np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]),
+                rest_orientation(self.object_name),
+            )
+            com = np.zeros(3)
+            mujoco.mju_rotVecQuat(
+                com, center_of_mass_offset(self.object_name, self.object_scale), quat
+            )
             z = rest_height(self.object_name, self.object_scale) + 0.0005
-            return np.array([*origin_xy, z, np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
+            return np.array([x - com[0], y - com[1], z, *quat])
         if pose.shape == (7,):
             return np.concatenate([pose[:3], pose[3:] / np.linalg.norm(pose[3:])])
         raise ValueError(
@@ -312,13 +328,18 @@ class Scene:
         targets = np.clip(np.asarray(joint_targets, float), self.index.lower, self.index.upper)
         self._targets = targets
         self.data.ctrl[self.index.actuator_ids] = self.index.ctrl_map @ targets
+        warnings_before = self.data.warning.number[_BAD_STATE_WARNINGS].copy()
         mujoco.mj_step(self.model, self.data, nstep=self._nsub)
-        self._check_stable()
+        self._check_stable(warnings_before)
 
-    def _check_stable(self) -> None:
+    def _check_stable(self, warnings_before: np.ndarray) -> None:
         d = self.data
         problem = None
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        raised = d.warning.number[_BAD_STATE_WARNINGS] > warnings_before
+        if raised.any():  # MuJoCo resets a NaN/huge state to qpos0 and goes on: catch that
+            names = [w.name for w, hit in zip(_BAD_STATE_WARNING_ENUMS, raised, strict=True) if hit]
+            problem = f"MuJoCo reported a bad state ({', '.join(names)}) and reset the simulation"
+        elif not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             problem = "non-finite qpos or qvel"
         else:
             speed = float(np.linalg.norm(d.qvel[self._object_dof : self._object_dof + 3]))

@@ -123,7 +123,8 @@ def test_object_scale(can_scene: Scene, scale: float | None):
 # -- finger contacts -----------------------------------------------------------------------------
 
 CONTACT_CONFIG = SceneConfig(collision="hull", object_scale=0.5, control_dt=0.01)
-FLEX = 0.3  # rad on each flexion joint of the finger
+FLEX_CHOICES = (0.3, 0.35, 0.4, 0.45, 0.5)  # rad on each flexion joint of the finger
+MIN_GAP = 0.01  # m between the moving finger and the object before it moves
 SETTLE_STEPS = 100  # 1 s holding home before the object is placed
 FLEX_STEPS = 40  # 0.4 s of flexion
 FINGER_CASES = [
@@ -180,6 +181,10 @@ def _flex_into_object(
     """Settles at home, floats the object where the flexed fingertip will be (plus ``beyond`` m
     further along the tip's path), then flexes that finger only.
 
+    The flexion (rad on each flexion joint) is the smallest of FLEX_CHOICES that leaves the moving
+    finger at least MIN_GAP from the object's surface before it moves (about 1-2 cm), so the
+    fingertip has to travel to touch the object and ends inside it.
+
     Returns the per-step finger contacts (steps x fingers), per-step robot_object_contact, and
     the gaps (m) between each finger and the object just before flexing.
     """
@@ -190,29 +195,33 @@ def _flex_into_object(
         scene.step(scene.home)
     joints = _flexion_joints(scene, finger_index)
     assert joints, "no flexion joint found"
-    target = scene.home.copy()
-    target[joints] += FLEX
-    target = np.clip(target, scene.index.lower, scene.index.upper)
-
     settled = data.qpos.copy()
     tip_now = scene.robot_keypoints()[finger_index]
     probe = mujoco.MjData(model)
-    probe.qpos[:] = settled
-    probe.qpos[scene.index.qpos_adr[joints]] = target[joints]
-    mujoco.mj_kinematics(model, probe)
-    tip_flexed = probe.site_xpos[scene.index.keypoint_sites[finger_index]].copy()
-    path = tip_flexed - tip_now
-    assert np.linalg.norm(path) > 0.02, "the flexion must move the fingertip by 2 cm at least"
-    center = tip_flexed + beyond * path / np.linalg.norm(path)
-
     obj = model.body("object").id
     qadr = model.jnt_qposadr[model.body_jntadr[obj]]
     dadr = model.jnt_dofadr[model.body_jntadr[obj]]
     com_offset = center_of_mass_offset(BRICK, scene.object_scale)
-    data.qpos[qadr : qadr + 7] = [*(center - com_offset), 1, 0, 0, 0]
-    data.qvel[dadr : dadr + 6] = 0
-    mujoco.mj_forward(model, data)
-    gaps = [_min_gap(scene, geoms) for geoms in scene.index.finger_geoms]
+
+    for flex in FLEX_CHOICES:
+        target = scene.home.copy()
+        target[joints] += flex
+        target = np.clip(target, scene.index.lower, scene.index.upper)
+        probe.qpos[:] = settled
+        probe.qpos[scene.index.qpos_adr[joints]] = target[joints]
+        mujoco.mj_kinematics(model, probe)
+        tip_flexed = probe.site_xpos[scene.index.keypoint_sites[finger_index]].copy()
+        path = tip_flexed - tip_now
+        center = tip_flexed + beyond * path / np.linalg.norm(path)
+        data.qpos[:] = settled
+        data.qpos[qadr : qadr + 7] = [*(center - com_offset), 1, 0, 0, 0]
+        data.qvel[dadr : dadr + 6] = 0
+        mujoco.mj_forward(model, data)
+        gaps = [_min_gap(scene, geoms) for geoms in scene.index.finger_geoms]
+        if gaps[finger_index] >= MIN_GAP and min(gaps) >= MIN_GAP / 2:
+            break
+    else:
+        pytest.fail(f"no flexion in {FLEX_CHOICES} leaves a gap before the motion: {gaps}")
 
     fingers, any_robot = [], []
     for _ in range(FLEX_STEPS):
@@ -231,8 +240,7 @@ def test_flexing_one_finger_into_the_object_reports_that_finger_only(
     scene = contact_scene
     embodiment, finger = scene.spec.name, scene.spec.fingers[finger_index].name
     contacts, any_robot, gaps = _flex_into_object(scene, finger_index, beyond=0.0)
-    assert gaps[finger_index] > 0.003, f"{finger} touches the object before flexing: gaps {gaps}"
-    assert min(gaps) > 0.003, f"some finger touches the object before flexing: gaps {gaps}"
+    assert gaps[finger_index] >= MIN_GAP and min(gaps) > 0.0, f"contact before flexing: {gaps}"
     touching = contacts.any(axis=0)
     assert contacts.shape == (FLEX_STEPS, scene.spec.num_fingers)
     assert touching[finger_index], (
@@ -291,8 +299,12 @@ def test_object_out_of_workspace_raises(unstable_scene: Scene):
         scene.step(scene.home)
 
 
-@pytest.mark.parametrize("where", ["object qpos", "robot qpos", "object qvel"])
-def test_non_finite_state_raises(unstable_scene: Scene, where: str):
+@pytest.mark.parametrize(
+    ("where", "warning"),
+    [("object qpos", "BADQPOS"), ("robot qpos", "BADQPOS"), ("object qvel", "BADQVEL")],
+)
+def test_non_finite_state_raises(unstable_scene: Scene, where: str, warning: str):
+    """MuJoCo resets a NaN state to qpos0 by itself; Scene.step must still raise."""
     scene = unstable_scene
     scene.reset()
     qpos, dof = _object_addresses(scene)
@@ -302,25 +314,8 @@ def test_non_finite_state_raises(unstable_scene: Scene, where: str):
         scene.data.qpos[scene.index.qpos_adr[0]] = np.nan
     else:
         scene.data.qvel[dof] = np.nan
-    try:
+    with pytest.raises(SimulationUnstableError, match=f"bad state \\(mjWARN_{warning}\\)"):
         scene.step(scene.home)
-    except SimulationUnstableError as exc:
-        assert "non-finite" in str(exc), str(exc)
-        return
-    else:
-        bad = {
-            w: int(scene.data.warning[getattr(mujoco.mjtWarning, w)].number)
-            for w in ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
-        }
-        com, _ = scene.object_pose()
-        pytest.fail(
-            f"Scene.step did not raise with NaN in the {where}: MuJoCo flagged it (warning counts "
-            f"{bad}) and reset the state itself, so the step ended finite: object COM now at "
-            f"{np.round(com, 3).tolist()}, robot joint 0 = {scene.joint_positions()[0]:.3f} rad "
-            f"(home {scene.home[0]:.3f})"
-        )
-    finally:
-        scene.reset()
 
 
 # -- determinism ---------------------------------------------------------------------------------

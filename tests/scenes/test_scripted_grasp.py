@@ -30,7 +30,9 @@ def test_scripted_top_grasp_lifts_and_holds(embodiment: str, object_name: str) -
 
 
 def test_every_builtin_embodiment_has_a_scripted_grasp() -> None:
-    assert {"leap_ur5e", "allegro_gen3", "shadow_ur10e"} <= set(TOP_GRASPS) <= set(EMBODIMENTS.names())
+    assert (
+        {"leap_ur5e", "allegro_gen3", "shadow_ur10e"} <= set(TOP_GRASPS) <= set(EMBODIMENTS.names())
+    )
 
 
 def test_a_grasp_that_misses_is_scored_as_failure() -> None:
