@@ -7,7 +7,7 @@ joint targets for ``control_dt / timestep`` physics substeps.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import mujoco
@@ -44,7 +44,8 @@ class SceneConfig:
         table_center, table_half_size: Table box (top at z = 0).
         max_object_speed: Object speeds above this (m/s) count as unstable.
         max_joint_speed: Robot joint speeds above this (rad/s) count as unstable.
-        workspace_bounds: Box ((x, y, z) min, max) the object must stay in.
+        workspace_bounds: Box ((x, y, z) min, max) the object must stay in; an object that
+            falls off the table onto the floor (z = -0.75) stays inside it: a drop, not instability.
         keypoint_distance: The l of the object's six keypoints at +-l along its axes (m).
     """
 
@@ -61,11 +62,10 @@ class SceneConfig:
     max_object_speed: float = 5.0
     max_joint_speed: float = 60.0
     workspace_bounds: tuple[tuple[float, float, float], tuple[float, float, float]] = (
-        (-1.5, -1.5, -0.3),
+        (-1.5, -1.5, -0.8),
         (2.0, 1.5, 2.0),
     )
     keypoint_distance: float = 0.05
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 def _add_object(root: mjcf.RootElement, name: str, scale: float, config: SceneConfig) -> None:

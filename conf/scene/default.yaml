@@ -12,6 +12,5 @@ table_center: [0.65, 0.0]
 table_half_size: [0.45, 0.7, 0.02]
 max_object_speed: 5.0    # m/s; faster counts as unstable
 max_joint_speed: 60.0    # rad/s; faster counts as unstable
-workspace_bounds: [[-1.5, -1.5, -0.3], [2.0, 1.5, 2.0]]
+workspace_bounds: [[-1.5, -1.5, -0.8], [2.0, 1.5, 2.0]]  # the floor is at z = -0.75
 keypoint_distance: 0.05  # object keypoints at +-l along its axes (m)
-extra: {}

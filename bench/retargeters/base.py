@@ -1,0 +1,116 @@
+"""The retargeter interface: human keypoints and object pose in, robot joint targets out.
+
+A retargeter keeps its own state (warm start, filters, hysteresis) across frames.
+:meth:`Retargeter.step` wraps the method-specific :meth:`Retargeter.solve` with what every
+method shares: a solver failure falls back to the previous solution and is counted, the
+result is clipped to the joint limits and to the per-frame step bound
+``|q_t − q_{t−1}| ≤ d``, ``d = step_factor · v_max / f`` (f the control rate), and the
+solve time is recorded. :meth:`Retargeter.retarget` runs a whole demonstration.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.embodiments.spec import EmbodimentSpec
+from bench.errors import BenchError
+from bench.human.demonstration import Demonstration
+from bench.retargeters.kinematics import RobotKinematics
+
+
+class RetargetingFailure(BenchError, RuntimeError):
+    """A retargeter's solver failed on one frame (infeasible QP, diverging fit, NaN)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class RetargeterConfig:
+    """Settings shared by every retargeter.
+
+    Attributes:
+        control_rate: Frames per second of the output (10 Hz, the paper's control rate).
+        step_factor: d = step_factor · v_max / control_rate; "slightly above" 1 as the paper says.
+    """
+
+    control_rate: float = 10.0
+    step_factor: float = 1.2
+
+
+@dataclass(frozen=True)
+class RetargetResult:
+    """A retargeted trajectory.
+
+    Attributes:
+        q: (T, n) joint targets, arm then hand, at the control rate.
+        failures: Frames whose solver failed and fell back to the previous solution.
+        solve_times: (T,) seconds per frame.
+    """
+
+    q: np.ndarray
+    failures: int
+    solve_times: np.ndarray
+
+
+class Retargeter(ABC):
+    """Base class of every retargeter.
+
+    Args:
+        kinematics: FK and Jacobians of the embodiment.
+        config: Shared settings; subclasses take their own ``kw_only`` config too.
+    """
+
+    name: str = "retargeter"
+
+    def __init__(self, kinematics: RobotKinematics, config: RetargeterConfig | None = None):
+        self.kinematics = kinematics
+        self.spec: EmbodimentSpec = kinematics.spec
+        self.config = config or RetargeterConfig()
+        index = kinematics.index
+        self.lower, self.upper = index.lower.copy(), index.upper.copy()
+        hand_count = index.num_joints - index.num_arm
+        v_max = np.concatenate([np.asarray(self.spec.arm_velocity_limits), np.full(hand_count, self.spec.hand_velocity_limit)])
+        self.max_step = self.config.step_factor * v_max / self.config.control_rate
+        self.q_prev: np.ndarray | None = None
+        self.failures = 0
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Starts a new trajectory from joint angles ``q0``."""
+        self.q_prev = np.clip(np.asarray(q0, float), self.lower, self.upper)
+        self.failures = 0
+
+    @abstractmethod
+    def solve(self, keypoints: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
+        """Method-specific joint targets for one frame of human ``keypoints`` (21, 3).
+
+        Raises:
+            RetargetingFailure: the frame cannot be solved.
+        """
+
+    def step(self, keypoints: np.ndarray, object_pos: np.ndarray) -> tuple[np.ndarray, float]:
+        """Joint targets for one frame and the solve time (s); failures fall back and are counted."""
+        if self.q_prev is None:
+            raise RuntimeError(f"{self.name}: call reset(q0) before step()")
+        start = time.perf_counter()
+        try:
+            q = np.asarray(self.solve(keypoints, object_pos), float)
+            if not np.isfinite(q).all():
+                raise RetargetingFailure(f"{self.name}: non-finite solution")
+        except RetargetingFailure:
+            self.failures += 1
+            q = self.q_prev
+        q = np.clip(q, self.q_prev - self.max_step, self.q_prev + self.max_step)
+        q = np.clip(q, self.lower, self.upper)
+        self.q_prev = q
+        return q.copy(), time.perf_counter() - start
+
+    def retarget(self, demo: Demonstration, q0: np.ndarray) -> RetargetResult:
+        """Retargets ``demo`` (already at the control rate) frame by frame from ``q0``."""
+        self.reset(q0)
+        out = np.zeros((demo.num_frames, len(self.lower)))
+        times = np.zeros(demo.num_frames)
+        for t in range(demo.num_frames):
+            out[t], times[t] = self.step(demo.keypoints[t], demo.object_pos[t])
+        return RetargetResult(q=out, failures=self.failures, solve_times=times)

@@ -1,0 +1,64 @@
+"""Forward kinematics and Jacobians of an embodiment's keypoints, on its own MjData.
+
+Retargeters evaluate the robot's keypoints ``f_k(q)`` (fingertips then middles, as the
+embodiment declares them) and their Jacobians ``J_k = ∂f_k/∂q`` with MuJoCo
+(``mj_kinematics`` + ``mj_jacSite``), without stepping any physics.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from bench.embodiments.compose import RobotIndex
+from bench.embodiments.spec import EmbodimentSpec
+
+
+class RobotKinematics:
+    """Keypoint and palm kinematics of one embodiment inside a compiled model.
+
+    Args:
+        model: A compiled scene model (the object's free joint is left at qpos0).
+        index: The embodiment's addresses in ``model``.
+        spec: The embodiment spec.
+    """
+
+    def __init__(self, model: mujoco.MjModel, index: RobotIndex, spec: EmbodimentSpec):
+        self.model = model
+        self.index = index
+        self.spec = spec
+        self.data = mujoco.MjData(model)
+        self._jac = np.zeros((3, model.nv))
+        self._jac_rot = np.zeros((3, model.nv))
+
+    @property
+    def num_joints(self) -> int:
+        return self.index.num_joints
+
+    def set_q(self, q: np.ndarray) -> None:
+        """Puts the robot at joint angles ``q`` (arm then hand) and updates kinematics."""
+        self.data.qpos[self.index.qpos_adr] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def keypoints(self, q: np.ndarray) -> np.ndarray:
+        """``f(q)``: robot keypoints (N, 3), fingertips then middles."""
+        self.set_q(q)
+        return self.data.site_xpos[self.index.keypoint_sites].copy()
+
+    def site_jacobian(self, site: int) -> np.ndarray:
+        """Position Jacobian (3, n) of ``site`` w.r.t. the robot joints, at the current q."""
+        mujoco.mj_jacSite(self.model, self.data, self._jac, None, site)
+        return self._jac[:, self.index.dof_adr].copy()
+
+    def keypoints_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``f(q)`` (N, 3) and ``J(q)`` (N, 3, n)."""
+        points = self.keypoints(q)
+        jacobians = np.stack([self.site_jacobian(int(s)) for s in self.index.keypoint_sites])
+        return points, jacobians
+
+    def palm_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Palm-site position (3,) and rotation matrix (3, 3) at ``q``."""
+        self.set_q(q)
+        site = self.index.palm_site
+        return self.data.site_xpos[site].copy(), self.data.site_xmat[site].reshape(3, 3).copy()
