@@ -52,5 +52,6 @@ ALLEGRO_GEN3 = EmbodimentSpec(
     arm_velocity_limits=(1.39, 1.39, 1.39, 1.39, 1.22, 1.22, 1.22),
     hand_velocity_limit=6.0,
     object_xy=(0.55, 0.1),
+    workspace=((0.43, 0.67), (-0.1, 0.3)),
     collision_excludes=(("base_link", "shoulder_link"),),
 )

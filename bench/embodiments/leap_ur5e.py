@@ -58,4 +58,5 @@ LEAP_UR5E = EmbodimentSpec(
     arm_velocity_limits=(3.14, 3.14, 3.14, 3.14, 3.14, 3.14),
     hand_velocity_limit=6.0,
     object_xy=(0.5, 0.1),
+    workspace=((0.38, 0.62), (-0.1, 0.3)),
 )

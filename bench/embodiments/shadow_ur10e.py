@@ -45,5 +45,6 @@ SHADOW_UR10E = EmbodimentSpec(
     arm_velocity_limits=(2.09, 2.09, 3.14, 3.14, 3.14, 3.14),
     hand_velocity_limit=3.0,
     object_xy=(0.8, 0.0),
+    workspace=((0.68, 0.92), (-0.2, 0.2)),
     hand_kp_scale=2.0,
 )

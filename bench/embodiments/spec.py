@@ -71,6 +71,9 @@ class EmbodimentSpec:
         arm_velocity_limits: Per arm joint velocity limit (rad/s), from the manufacturer.
         hand_velocity_limit: Velocity limit of every hand joint (rad/s).
         object_xy: Default object position on the table (table frame, m).
+        workspace: ((x_min, x_max), (y_min, y_max)), the table-frame region (m) where
+            augmentation samples object start positions (bench.human.augmentation); it
+            surrounds ``object_xy``. The default is a ±0.12 x ±0.2 m box around (0.5, 0.0).
         hand_kp_scale: Factor on the Menagerie hand position gains (and joint damping).
         settling_time: Documented PD settling time (s): a step of 0.2 rad on a hand joint or
             0.1 rad on an arm joint is tracked to within 10 % in this time (measured by
@@ -108,6 +111,7 @@ class EmbodimentSpec:
     settling_time: float = 0.5
     collision_excludes: tuple[tuple[str, str], ...] = ()
     limit_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
+    workspace: tuple[tuple[float, float], tuple[float, float]] = ((0.38, 0.62), (-0.2, 0.2))
 
     @property
     def num_fingers(self) -> int:
