@@ -68,7 +68,7 @@ class SceneConfig:
     keypoint_distance: float = 0.05
 
 
-def _add_object(root: mjcf.RootElement, name: str, scale: float, config: SceneConfig) -> None:
+def add_object(root: mjcf.RootElement, name: str, scale: float, config: SceneConfig) -> None:
     """Adds a free body ``object`` with explicit mass and hull-based inertia to ``root``."""
     spec = object_spec(name)
     mesh = load_mesh(name)
@@ -184,7 +184,7 @@ def build_scene_mjcf(
     robot = build_robot(spec)
     arena.worldbody.attach(robot).set_attributes(pos=spec.base_pos, quat=spec.base_quat)
     scale = spec.alpha if config.object_scale is None else config.object_scale
-    _add_object(arena, object_name, scale, config)
+    add_object(arena, object_name, scale, config)
     return arena
 
 
