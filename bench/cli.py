@@ -19,18 +19,19 @@ import os
 import random
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, get_args, get_origin, get_type_hints
+from typing import Any
 
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
+from bench.config import ConfigError, dataclass_from_cfg
 from bench.embodiments import EMBODIMENTS
 from bench.errors import BenchError
 from bench.objects import OBJECT_SETS, object_spec
@@ -51,10 +52,6 @@ HOLD_SECONDS = 2.0
 #: The scene check fails an object whose centre of mass moves more than this (mm) while
 #: the hand holds still above the table: it was hit, or it slides, rolls or sinks.
 MAX_DRIFT_MM = 10.0
-
-
-class ConfigError(BenchError, ValueError):
-    """A config value is invalid (unknown key, value outside its allowed set, missing folder)."""
 
 
 class SceneCheckFailed(BenchError, RuntimeError):
@@ -88,33 +85,9 @@ class CheckRow:
         return self.error is None
 
 
-def _to_tuples(value: Any) -> Any:
-    if isinstance(value, list):
-        return tuple(_to_tuples(v) for v in value)
-    return value
-
-
 def scene_config_from_cfg(node: DictConfig | dict[str, Any]) -> SceneConfig:
-    """The :class:`SceneConfig` of a ``scene`` config node (YAML lists become tuples).
-
-    Raises:
-        ConfigError: an unknown key, or a value outside a field's allowed choices.
-    """
-    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
-    assert isinstance(values, dict)
-    known = {f.name for f in fields(SceneConfig)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ConfigError(
-            f"Unknown scene config key(s) {', '.join(unknown)}. "
-            f"Valid scene keys: {', '.join(sorted(known))}."
-        )
-    hints = get_type_hints(SceneConfig)
-    for key, value in values.items():
-        if get_origin(hints[key]) is Literal and value not in get_args(hints[key]):
-            choices = ", ".join(map(str, get_args(hints[key])))
-            raise ConfigError(f"scene.{key}={value} is not valid. Valid values: {choices}.")
-    return SceneConfig(**{k: _to_tuples(v) for k, v in values.items()})
+    """The :class:`SceneConfig` of a ``scene`` config node; ConfigError on bad keys or values."""
+    return dataclass_from_cfg(SceneConfig, node, "scene")
 
 
 def export_menagerie_root(root: str | os.PathLike[str] | None) -> Path | None:

@@ -43,3 +43,7 @@ __all__ = [
     "RobotKinematics",
     "make_retargeter",
 ]
+
+from bench.retargeters import dexpilot as _dexpilot  # noqa: E402,F401
+from bench.retargeters import position as _position  # noqa: E402,F401
+from bench.retargeters import vector as _vector  # noqa: E402,F401

@@ -1,0 +1,184 @@
+"""Gauss-Newton with box-constrained QP steps, shared by the Position, Vector and DexPilot retargeters.
+
+Each retargeter supplies, at an iterate x of the optimised joints, its data cost C(x), residuals
+r (m,), their Jacobian J = ∂r/∂x (m, k) and row weights ω (m,) such that the weighted squares
+½ Σ_j ω_j r_j² model C about x (C = ½‖r‖² with ω = 1 for least squares; for robust losses ω
+are the iteratively reweighted least squares weights, re-evaluated at every iterate). The
+objective is
+
+    E(x) = C(x) + ½ μ ‖x − x₀‖²,
+
+x₀ the warm start q_{t−1}. One iteration solves the damped QP
+
+    min_Δ ½ Σ_j ω_j (r_j + J_j Δ)² + ½ λ ‖Δ‖² + ½ μ ‖x + Δ − x₀‖²   s.t.  lb − x ≤ Δ ≤ ub − x,
+
+i.e. ``P = Jᵀ diag(ω) J + (λ + μ) I``, ``c = Jᵀ diag(ω) r + μ (x − x₀)``, with qpsolvers, then
+backtracks x + tΔ, t = 1, ½, ¼, … until E decreases (the linearisation of f and the IRLS model
+can overshoot on large steps). λ (damping) is a Levenberg-Marquardt term that keeps P positive
+definite where J is rank deficient. The box [lb, ub] combines the joint limits with the
+per-frame step bound around q_{t−1}: lb = max(q_min, q_{t−1} − d), ub = min(q_max, q_{t−1} + d),
+so every iterate is feasible, the warm start included.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from qpsolvers import solve_qp
+
+from bench.retargeters.base import Retargeter, RetargeterConfig, RetargetingFailure
+from bench.retargeters.kinematics import RobotKinematics
+
+Linearization = Callable[[np.ndarray], tuple[float, np.ndarray, np.ndarray, np.ndarray]]
+"""``x -> (C(x), r (m,), J (m, k), ω (m,))``: data cost, residuals, Jacobian and row weights."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class GaussNewtonConfig(RetargeterConfig):
+    """Settings of the Gauss-Newton QP loop, on top of the shared retargeter settings.
+
+    Attributes:
+        iterations: Gauss-Newton iterations (QPs) per frame, warm-started from q_{t−1}.
+        tolerance: Stop early once the step's largest entry is below this (rad or m).
+        damping: Levenberg-Marquardt damping λ on ‖Δ‖² (> 0).
+        backtracks: Most step halvings per iteration before giving up on the frame's descent.
+        solver: qpsolvers backend name.
+        hand_only: Hold the arm at q_{t−1} and optimise the hand joints only
+            (the hand-only subproblem, for timing and tests).
+    """
+
+    iterations: int = 3
+    tolerance: float = 1e-5
+    damping: float = 1e-4
+    backtracks: int = 6
+    solver: str = "daqp"
+    hand_only: bool = False
+
+    def __post_init__(self) -> None:
+        if self.iterations < 1:
+            raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+        if self.damping <= 0:
+            raise ValueError(
+                f"damping must be > 0 (keeps the QP strictly convex), got {self.damping}"
+            )
+
+
+def step_box(
+    q_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits intersected with |q − q_prev| ≤ d: ``(lb, ub)``, which contain ``q_prev``."""
+    return np.maximum(lower, q_prev - max_step), np.minimum(upper, q_prev + max_step)
+
+
+def solve_box_qp(
+    P: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, solver: str
+) -> np.ndarray:
+    """``argmin ½ΔᵀPΔ + cᵀΔ`` s.t. ``lb ≤ Δ ≤ ub``.
+
+    Raises:
+        RetargetingFailure: the QP solver found no solution.
+    """
+    delta = solve_qp(P, c, lb=lb, ub=ub, solver=solver)
+    if delta is None:
+        raise RetargetingFailure(f"QP solver '{solver}' returned no solution")
+    return delta
+
+
+def gauss_newton(
+    linearize: Linearization,
+    x0: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    config: GaussNewtonConfig,
+    *,
+    anchor_weight: float = 0.0,
+) -> np.ndarray:
+    """Minimises E(x) (module docstring) over ``lb ≤ x ≤ ub`` from ``x0``.
+
+    Args:
+        linearize: Data cost, residuals, Jacobian and row weights at an iterate.
+        x0: Warm start and anchor, inside the box.
+        lb, ub: Box bounds on x.
+        config: Iterations, tolerance, damping, backtracks, solver.
+        anchor_weight: μ of the pull toward the warm start.
+
+    Raises:
+        RetargetingFailure: a QP had no solution.
+    """
+
+    def evaluate(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        cost, r, J, w = linearize(x)
+        return cost + 0.5 * anchor_weight * float(np.sum((x - x0) ** 2)), r, J, w
+
+    x = np.clip(x0, lb, ub)
+    energy, r, J, w = evaluate(x)
+    identity = np.eye(len(x))
+    for _ in range(config.iterations):
+        JW = J.T * w
+        P = JW @ J + (config.damping + anchor_weight) * identity
+        c = JW @ r + anchor_weight * (x - x0)
+        delta = solve_box_qp(P, c, lb - x, ub - x, config.solver)
+        if np.abs(delta).max() < config.tolerance:
+            break
+        for halvings in range(config.backtracks + 1):
+            trial = np.clip(x + delta / 2**halvings, lb, ub)
+            trial_energy, trial_r, trial_J, trial_w = evaluate(trial)
+            if trial_energy < energy:
+                break
+        else:
+            break
+        x, energy, r, J, w = trial, trial_energy, trial_r, trial_J, trial_w
+    return x
+
+
+Residuals = Callable[[np.ndarray], tuple[float, np.ndarray, np.ndarray, np.ndarray]]
+"""``q -> (C, r (m,), J (m, n), ω (m,))`` over all robot joints q (arm then hand)."""
+
+
+class GaussNewtonRetargeter(Retargeter):
+    """A retargeter whose frame is one :func:`gauss_newton` solve over some of the joints.
+
+    Args:
+        kinematics: FK and Jacobians of the embodiment.
+        params: Shared and Gauss-Newton settings.
+    """
+
+    def __init__(self, kinematics: RobotKinematics, params: GaussNewtonConfig):
+        super().__init__(kinematics, params)
+        self.params = params
+        self.num_arm = kinematics.index.num_arm
+
+    def _optimise(
+        self,
+        residuals: Residuals,
+        q_start: np.ndarray,
+        active: slice,
+        *,
+        anchor_weight: float = 0.0,
+    ) -> np.ndarray:
+        """Minimises the cost of ``residuals`` over the joints ``q[active]``.
+
+        ``q_start`` is first clipped into the limits ∩ step box around q_{t−1}; the other
+        joints stay there, the active ones start there and are pulled toward it with
+        weight μ = ``anchor_weight``.
+        """
+        assert self.q_prev is not None
+        lb, ub = step_box(self.q_prev, self.lower, self.upper, self.max_step)
+        q = np.clip(q_start, lb, ub)
+
+        def linearize(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+            q[active] = x
+            cost, r, J, w = residuals(q)
+            return cost, r, J[:, active], w
+
+        q[active] = gauss_newton(
+            linearize,
+            q[active].copy(),
+            lb[active],
+            ub[active],
+            self.params,
+            anchor_weight=anchor_weight,
+        )
+        return q

@@ -1,0 +1,147 @@
+"""Vector retargeting (AnyTeleop, Qin et al. 2023; dex-retargeting's ``VectorOptimizer``).
+
+The hand joints q_h minimise, with the arm held where :class:`WristTracker` puts it,
+
+    L(q_h) = Σ_i w_i · SmoothL1_β(‖r_i(q) − r̂_i‖) / M + norm_delta · ‖q_h − q_h,t−1‖²,
+
+    SmoothL1_β(e) = ½ e² / β  if e < β,  else  e − ½ β,
+
+over M robot vectors r_i(q) = p_task_i(q) − p_origin_i(q) between the "links" 0 = palm site
+and 1..F = fingertips (thumb first). Plain Vector uses the F palm→tip vectors with w_i = 1
+(as the reference's Allegro and LEAP configs; its Shadow config adds the five middles),
+β = 0.02 and r̂_i = s·v_i, v_i = c(h) → h_tip_i on the human hand, s = α (the reference's
+``scaling_factor``: 1.6 Allegro and LEAP, 1.2 Shadow). The human origin is the palm centre
+c(h) (:func:`bench.human.hand_frames.palm_center`), the point :mod:`bench.retargeters.wrist`
+maps the robot palm site to, so that origin and arm target agree. Vectors are compared in
+the table frame with the arm at its tracked pose, where the palm-site frame equals the
+human operator frame (the reference compares them in the wrist frame; the two agree
+whenever the palm reaches its target orientation).
+
+Solver: iteratively reweighted Gauss-Newton QPs (:mod:`bench.retargeters.qp`). At the iterate
+the SmoothL1 terms become weighted squares with ω_i = w_i · ρ'(e_i) / (e_i M), ρ'(e)/e = 1/β
+for e < β and 1/e beyond, which matches the gradient of L there. The regulariser toward
+q_{t−1} (dex-retargeting's ``norm_delta`` = 4e-3) is added to the objective itself, unlike
+the reference, which adds 2·norm_delta·(q − q_{t−1}) to the gradient only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from bench.human.hand_frames import palm_center
+from bench.retargeters import RETARGETERS
+from bench.retargeters.kinematics import RobotKinematics
+from bench.retargeters.qp import GaussNewtonConfig, GaussNewtonRetargeter
+from bench.retargeters.wrist import WristTracker
+
+
+@dataclass(frozen=True, kw_only=True)
+class VectorConfig(GaussNewtonConfig):
+    """Settings of :class:`VectorRetargeter` (dex-retargeting defaults).
+
+    Attributes:
+        huber_delta: β of the SmoothL1 loss on each vector's error norm (m).
+        norm_delta: Weight of ‖q_h − q_h,t−1‖² (added to the objective).
+        scaling: s multiplying the human vectors; None = the embodiment's α.
+    """
+
+    huber_delta: float = 0.02
+    norm_delta: float = 4e-3
+    scaling: float | None = None
+
+
+def smooth_l1(errors: np.ndarray, beta: float) -> np.ndarray:
+    """SmoothL1_β(e) = ½e²/β below β, e − ½β above (``torch.nn.SmoothL1Loss``)."""
+    return np.where(errors < beta, 0.5 * errors**2 / beta, errors - 0.5 * beta)
+
+
+def smooth_l1_weights(errors: np.ndarray, beta: float) -> np.ndarray:
+    """IRLS weights ρ'(e)/e of SmoothL1_β: 1/β below β, 1/e above."""
+    return 1.0 / np.maximum(errors, beta)
+
+
+class VectorRetargeter(GaussNewtonRetargeter):
+    """Palm→fingertip vectors, hand joints only; the arm follows the human wrist.
+
+    Args:
+        kinematics: FK and Jacobians of the embodiment.
+        **options: Fields of the config class (:class:`VectorConfig` here). With
+            ``hand_only=True`` the arm is held at q_{t−1} instead of tracking the wrist.
+    """
+
+    name = "vector"
+    config_class: ClassVar[type[VectorConfig]] = VectorConfig
+    params: VectorConfig
+
+    def __init__(self, kinematics: RobotKinematics, **options: Any):
+        super().__init__(kinematics, self.config_class(**options))
+        self.scaling = self.spec.alpha if self.params.scaling is None else self.params.scaling
+        self.wrist = (
+            None if self.params.hand_only else WristTracker(kinematics, alpha=self.spec.alpha)
+        )
+        num_fingers = self.spec.num_fingers
+        self.human_tips = np.array([f.human_tip for f in self.spec.fingers])
+        self.tip_sites = kinematics.index.keypoint_sites[:num_fingers]
+        self.origins, self.tasks = self.link_pairs(num_fingers)
+
+    @staticmethod
+    def link_pairs(num_fingers: int) -> tuple[np.ndarray, np.ndarray]:
+        """(origin, task) link indices of the vectors: palm (0) → each tip (1..F)."""
+        return np.zeros(num_fingers, int), np.arange(1, num_fingers + 1)
+
+    def human_vectors(self, keypoints: np.ndarray) -> np.ndarray:
+        """Unscaled human vectors v_i = h_task_i − h_origin_i, (M, 3)."""
+        links = np.vstack([palm_center(keypoints), keypoints[self.human_tips]])
+        return links[self.tasks] - links[self.origins]
+
+    def reference(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Reference vectors r̂ (M, 3) and weights w (M,) for one frame: s·v_i, 1.
+
+        Subclasses with per-frame state (DexPilot's projection) update it here.
+        """
+        return self.scaling * self.human_vectors(keypoints), np.ones(len(self.tasks))
+
+    def robot_vectors(self, q: np.ndarray) -> np.ndarray:
+        """Robot vectors r_i(q), (M, 3)."""
+        return self._vectors_and_jacobians(q)[0]
+
+    def _vectors_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        kin = self.kinematics
+        kin.set_q(q)
+        sites = np.concatenate([[kin.index.palm_site], self.tip_sites])
+        points = kin.data.site_xpos[sites]
+        jacobians = np.stack([kin.site_jacobian(int(s)) for s in sites])
+        return (
+            points[self.tasks] - points[self.origins],
+            jacobians[self.tasks] - jacobians[self.origins],
+        )
+
+    def solve(self, keypoints: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
+        assert self.q_prev is not None
+        keypoints = np.asarray(keypoints, float)
+        q_start = self.q_prev.copy()
+        if self.wrist is not None:
+            q_start[: self.num_arm] = self.wrist.arm_targets(keypoints, object_pos, self.q_prev)
+        targets, weights = self.reference(keypoints)
+        beta, count = self.params.huber_delta, len(targets)
+
+        def residuals(q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+            vectors, jacobians = self._vectors_and_jacobians(q)
+            errors = vectors - targets
+            norms = np.linalg.norm(errors, axis=1)
+            cost = float(weights @ smooth_l1(norms, beta)) / count
+            omega = weights * smooth_l1_weights(norms, beta) / count
+            return cost, errors.ravel(), jacobians.reshape(3 * count, -1), np.repeat(omega, 3)
+
+        return self._optimise(
+            residuals,
+            q_start,
+            slice(self.num_arm, None),
+            anchor_weight=2.0 * self.params.norm_delta,
+        )
+
+
+RETARGETERS.register("vector", VectorRetargeter)

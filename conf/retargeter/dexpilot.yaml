@@ -1,0 +1,19 @@
+# DexPilot retargeting (Handa et al. 2020, as dex-retargeting's DexPilotOptimizer codes it):
+# fingertip-pair and palm->fingertip vectors with distance-dependent projection.
+# One key per field of bench.retargeters.dexpilot.DexPilotConfig, same defaults.
+_target_: bench.retargeters.dexpilot.DexPilotRetargeter
+control_rate: 10.0
+step_factor: 1.2
+iterations: 3
+tolerance: 1.0e-5
+damping: 1.0e-4
+backtracks: 6
+solver: daqp
+hand_only: false
+huber_delta: 0.03    # SmoothL1 beta (m)
+norm_delta: 4.0e-3
+scaling: null        # null = the embodiment's alpha
+project_dist: 0.03   # S1 pairs closer than this (m) become projected
+escape_dist: 0.05    # S1 pairs farther than this (m) are released
+eta1: 1.0e-4         # projected S1 reference length (m)
+eta2: 3.0e-2         # projected S2 reference length (m)

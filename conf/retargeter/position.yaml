@@ -1,0 +1,13 @@
+# DexH2R's primitive (paper Eq. 3-4): alpha-scaled keypoints about the object, all joints.
+# One key per field of bench.retargeters.position.PositionConfig, same defaults
+# (tests/retargeters/test_position.py checks they match). Build with
+# hydra.utils.instantiate(cfg.retargeter, kinematics=kin).
+_target_: bench.retargeters.position.PositionRetargeter
+control_rate: 10.0   # Hz, the paper's control rate
+step_factor: 1.2     # d = step_factor * v_max / control_rate ("slightly above" v_max / f)
+iterations: 3        # Gauss-Newton QPs per frame, warm-started from q_{t-1}
+tolerance: 1.0e-5    # stop once the largest step entry is below this (rad)
+damping: 1.0e-4      # Levenberg-Marquardt damping on the step
+backtracks: 6        # most step halvings per iteration (backtracking line search)
+solver: daqp         # qpsolvers backend
+hand_only: false     # true: hold the arm at q_{t-1}, solve the hand only

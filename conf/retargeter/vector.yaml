@@ -1,0 +1,15 @@
+# Vector retargeting (AnyTeleop / dex-retargeting VectorOptimizer): palm->fingertip vectors,
+# hand joints only, arm from the wrist tracker. One key per field of
+# bench.retargeters.vector.VectorConfig, same defaults.
+_target_: bench.retargeters.vector.VectorRetargeter
+control_rate: 10.0
+step_factor: 1.2
+iterations: 3
+tolerance: 1.0e-5
+damping: 1.0e-4
+backtracks: 6
+solver: daqp
+hand_only: false     # true: hold the arm at q_{t-1} instead of tracking the human wrist
+huber_delta: 0.02    # SmoothL1 beta on each vector's error norm (m)
+norm_delta: 4.0e-3   # weight of |q_h - q_h,t-1|^2 (in the objective, not gradient-only)
+scaling: null        # human vector scale; null = the embodiment's alpha
