@@ -74,8 +74,12 @@ class AugmentationConfig:
         seed: Seed of the sampling (combined with each demonstration id).
         max_position_error: Largest palm IK position error (m) of a feasible frame.
         max_rotation_error: Largest palm IK rotation error (rad) of a feasible frame.
-        step_factor: Joint steps may reach ``step_factor · v_max · dt`` (the paper's
-            "slightly larger than v_max / f").
+        step_factor: Joint steps may reach ``step_factor · v_max · dt``. This test only
+            rejects IK branch jumps ("temporally smooth joints"): a human hand scaled by α
+            about the object often moves the arm faster than v_max (measured on the synthetic
+            demos: steps of 3-7 rad/s on the UR5e), which the time base then removes by
+            stretching time (``bench.human.timebase.stretch_to_velocity_limits``), as the
+            paper interpolates robot trajectories to respect velocity limits.
     """
 
     samples_per_demo: int = 12
@@ -84,7 +88,7 @@ class AugmentationConfig:
     seed: int = 0
     max_position_error: float = 0.02
     max_rotation_error: float = 0.3
-    step_factor: float = 1.2
+    step_factor: float = 3.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.samples_per_demo <= self.max_tries_per_demo:

@@ -1,0 +1,183 @@
+"""The human-data pipeline: load, filter, split, anchor in front of a robot, augment.
+
+    source (synthetic | dexycb) → filter (paper's two criteria) → split (train / test_seen /
+    test_unseen) → anchor (one shift putting the data set in front of the embodiment) →
+    augment train (rigid transforms over the embodiment's workspace, IK-feasible only)
+
+Every stage is deterministic and cached where it is costly (the synthetic set, the
+augmented set), so a second call costs the loading only.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from bench.embodiments import EMBODIMENTS
+from bench.errors import MissingAssetError
+from bench.human.augmentation import (
+    AugmentationConfig,
+    AugmentationResult,
+    anchor_to_workspace,
+    augment,
+)
+from bench.human.demonstration import Demonstration
+from bench.human.dexycb import load_dexycb
+from bench.human.filtering import FilterConfig, filter_demonstrations
+from bench.human.splits import SplitConfig, split_demonstrations
+from bench.human.synthetic import SyntheticConfig, load_or_generate
+from bench.objects import OBJECT_SETS
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DataConfig:
+    """Where the human demonstrations come from and how they are prepared.
+
+    Attributes:
+        source: ``synthetic`` (the embedded default) or ``dexycb``.
+        dexycb_path: Root of a DexYCB copy (``source=dexycb``).
+        dexycb_camera: Camera serial whose labels are read (None: the master camera).
+        synthetic: Generator settings (``source=synthetic``).
+        filter: The two filtering criteria's thresholds.
+        split: Held-out fraction and seed of the seen-object split.
+        augment: Augment the train split (``no_aug`` ablation: False).
+        augmentation: Augmentation settings.
+    """
+
+    source: Literal["synthetic", "dexycb"] = "synthetic"
+    dexycb_path: str | None = None
+    dexycb_camera: str | None = None
+    synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
+    filter: FilterConfig = field(default_factory=FilterConfig)
+    split: SplitConfig = field(default_factory=SplitConfig)
+    augment: bool = True
+    augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)
+
+
+@dataclass(frozen=True)
+class PreparedData:
+    """The splits of one embodiment, in its table frame, with what was dropped and why.
+
+    Attributes:
+        embodiment: Embodiment name.
+        train: Anchored train demonstrations plus their augmented copies.
+        test_seen: Held-out trajectories of the seen objects (anchored, not augmented).
+        test_unseen: Trajectories of the unseen objects (anchored, not augmented).
+        loaded: Demonstrations read from the source.
+        dropped: Count per reason of demonstrations or sequences dropped before splitting.
+        augmentation: Counts of the augmentation (None when ``augment`` is off).
+    """
+
+    embodiment: str
+    train: tuple[Demonstration, ...]
+    test_seen: tuple[Demonstration, ...]
+    test_unseen: tuple[Demonstration, ...]
+    loaded: int
+    dropped: dict[str, int]
+    augmentation: AugmentationResult | None
+
+    def split(self, name: str) -> tuple[Demonstration, ...]:
+        """The split called ``name`` (train, test_seen, test_unseen)."""
+        splits = {"train": self.train, "test_seen": self.test_seen, "test_unseen": self.test_unseen}
+        if name not in splits:
+            raise KeyError(f"Unknown split '{name}'. Valid splits: {', '.join(splits)}.")
+        return splits[name]
+
+    def summary(self) -> str:
+        """A readable per-object table of counts, then what was dropped and why."""
+        originals = Counter(d.object_name for d in self.train if "parent_id" not in d.metadata)
+        augmented = Counter(d.object_name for d in self.train if "parent_id" in d.metadata)
+        seen = Counter(d.object_name for d in self.test_seen)
+        unseen = Counter(d.object_name for d in self.test_unseen)
+        names = sorted(set(originals) | set(seen) | set(unseen))
+        rows = [("object", "train", "+augmented", "test_seen", "test_unseen")]
+        rows += [
+            (n, str(originals[n]), str(augmented[n]), str(seen[n]), str(unseen[n])) for n in names
+        ]
+        total = (
+            "total",
+            str(sum(originals.values())),
+            str(sum(augmented.values())),
+            str(len(self.test_seen)),
+            str(len(self.test_unseen)),
+        )
+        rows.append(total)
+        widths = [max(len(r[i]) for r in rows) for i in range(5)]
+        lines = [
+            "  ".join(
+                [r[0].ljust(widths[0])]
+                + [c.rjust(w) for c, w in zip(r[1:], widths[1:], strict=True)]
+            )
+            for r in rows
+        ]
+        lines.insert(1, "  ".join("-" * w for w in widths))
+        lines.append(
+            f"\nloaded {self.loaded} demonstrations; dropped before splitting: "
+            + (", ".join(f"{k}: {v}" for k, v in sorted(self.dropped.items())) or "none")
+        )
+        if self.augmentation is not None:
+            rejections = (
+                ", ".join(f"{k}: {v}" for k, v in sorted(self.augmentation.rejections.items()))
+                or "none"
+            )
+            lines.append(
+                f"augmentation: {self.augmentation.accepted} accepted of {self.augmentation.tried} candidates tried (rejected: {rejections})"
+            )
+        return "\n".join(lines)
+
+
+def load_source(
+    config: DataConfig, objects: tuple[str, ...]
+) -> tuple[list[Demonstration], dict[str, int]]:
+    """Demonstrations of ``objects`` from the configured source, and skip counts per reason."""
+    if config.source == "synthetic":
+        return load_or_generate(objects, config.synthetic), {}
+    if not config.dexycb_path:
+        raise MissingAssetError(
+            "data.source=dexycb needs data.dexycb_path: the root of a DexYCB copy"
+        )
+    result = load_dexycb(Path(config.dexycb_path), camera=config.dexycb_camera, objects=objects)
+    return list(result.demos), result.summary()
+
+
+def prepare_data(
+    embodiment: str, config: DataConfig | None = None, objects: str = "all"
+) -> PreparedData:
+    """Runs the pipeline for ``embodiment`` on the object set ``objects``."""
+    config = config or DataConfig()
+    spec = EMBODIMENTS.get(embodiment)
+    names = OBJECT_SETS.get(objects)
+    demos, dropped = load_source(config, names)
+    filtered = filter_demonstrations(demos, config.filter)
+    dropped = dict(Counter(dropped) + Counter(filtered.counts))
+    anchored = {d.demo_id: d for d in anchor_to_workspace(filtered.kept, spec)}
+    splits = split_demonstrations(list(anchored.values()), config.split)
+    splits.assert_disjoint()
+    augmentation = (
+        augment(splits.train, embodiment, config.augmentation)
+        if config.augment and splits.train
+        else None
+    )
+    train = tuple(splits.train) + (augmentation.demos if augmentation else ())
+    log.info(
+        "%s: %d train (%d augmented), %d test_seen, %d test_unseen",
+        embodiment,
+        len(train),
+        len(train) - len(splits.train),
+        len(splits.test_seen),
+        len(splits.test_unseen),
+    )
+    return PreparedData(
+        embodiment=embodiment,
+        train=train,
+        test_seen=tuple(splits.test_seen),
+        test_unseen=tuple(splits.test_unseen),
+        loaded=len(demos),
+        dropped=dropped,
+        augmentation=augmentation,
+    )

@@ -1,0 +1,76 @@
+"""The data command end to end: python -m bench.human on a small synthetic set."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench.config import ConfigError, dataclass_from_cfg
+from bench.human.pipeline import DataConfig
+
+REPO = Path(__file__).resolve().parents[2]
+SMALL = [
+    "data.synthetic.trajectories_per_object=2",
+    "data.augmentation.samples_per_demo=1",
+    "data.augmentation.max_tries_per_demo=2",
+]
+
+
+@pytest.mark.slow
+def test_data_command_summarizes_and_draws_the_distribution(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    result = subprocess.run(
+        [sys.executable, "-m", "bench.human", *SMALL, f"hydra.run.dir={run_dir}"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "test_unseen" in result.stdout and "\ntotal " in result.stdout
+    assert "loaded 40 demonstrations" in result.stdout
+    summary = (run_dir / "data_summary.txt").read_text()
+    assert "augmentation:" in summary
+    figure = run_dir / "data_distribution.png"
+    assert figure.stat().st_size > 10_000
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_data_command_rejects_an_unknown_embodiment(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "bench.human", "embodiment.name=foo", f"hydra.run.dir={tmp_path}"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 2
+    assert "Unknown embodiment 'foo'" in result.stderr
+    assert "leap_ur5e" in result.stderr
+
+
+def test_data_config_rejects_unknown_keys_with_the_valid_ones() -> None:
+    with pytest.raises(ConfigError, match=r"Unknown data.synthetic config key\(s\) bogus"):
+        dataclass_from_cfg(DataConfig, {"synthetic": {"bogus": 1}}, "data")
+    with pytest.raises(ConfigError, match="Valid values: synthetic, dexycb"):
+        dataclass_from_cfg(DataConfig, {"source": "mocap"}, "data")
+
+
+def test_dexycb_without_a_path_is_a_clear_error(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bench.human",
+            "data=dexycb",
+            f"data.dexycb_path={tmp_path / 'nope'}",
+            f"hydra.run.dir={tmp_path / 'run'}",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 2
+    assert str(tmp_path / "nope") in result.stderr
