@@ -26,6 +26,7 @@ import itertools
 import json
 import logging
 import math
+import multiprocessing
 import os
 from collections import Counter
 from collections.abc import Sequence
@@ -413,24 +414,61 @@ def _augment_one(
     return accepted, tried
 
 
+IK_SCENE_OBJECT = "061_foam_brick"
+"""The object of the scene used for feasibility IK: any object does (its joint is frozen)."""
+
+_worker_scene: Scene | None = None
+
+
+def _init_worker(embodiment: str) -> None:
+    global _worker_scene
+    _worker_scene = make_scene(embodiment, IK_SCENE_OBJECT, config=SceneConfig(collision="hull"))
+
+
+def _augment_task(
+    task: tuple[Demonstration, str, AugmentationConfig],
+) -> tuple[list[Demonstration], int, Counter[str]]:
+    demo, embodiment, config = task
+    if _worker_scene is None:
+        _init_worker(embodiment)
+    assert _worker_scene is not None
+    rejections: Counter[str] = Counter()
+    copies, tried = _augment_one(
+        demo, _worker_scene, EMBODIMENTS.get(embodiment), config, rejections
+    )
+    return copies, tried, rejections
+
+
 def _run(
-    demos: Sequence[Demonstration], spec: EmbodimentSpec, config: AugmentationConfig
+    demos: Sequence[Demonstration], spec: EmbodimentSpec, config: AugmentationConfig, workers: int
 ) -> AugmentationResult:
-    scenes: dict[str, Scene] = {}
+    """Augments ``demos`` in order, on ``workers`` processes (fork); results keep the input order."""
     accepted: list[Demonstration] = []
     tried: Counter[str] = Counter()
     kept: Counter[str] = Counter()
     rejections: Counter[str] = Counter()
-    progress = tqdm(demos, desc=f"augmenting for {spec.name}", unit="demo")
-    for demo in progress:
-        name = demo.object_name
-        if name not in scenes:
-            scenes[name] = make_scene(spec.name, name, config=SceneConfig(collision="hull"))
-        copies, n = _augment_one(demo, scenes[name], spec, config, rejections)
-        accepted.extend(copies)
-        tried[name] += n
-        kept[name] += len(copies)
-        progress.set_postfix(accepted=len(accepted), tried=sum(tried.values()))
+    tasks = [(demo, spec.name, config) for demo in demos]
+    progress = tqdm(total=len(demos), desc=f"augmenting for {spec.name}", unit="demo")
+    if workers > 1 and len(demos) > 1:
+        pool = multiprocessing.get_context("fork").Pool(
+            workers, initializer=_init_worker, initargs=(spec.name,)
+        )
+        results = pool.imap(_augment_task, tasks)
+    else:
+        pool, results = None, map(_augment_task, tasks)
+    try:
+        for demo, (copies, n, rejected) in zip(demos, results, strict=True):
+            accepted.extend(copies)
+            tried[demo.object_name] += n
+            kept[demo.object_name] += len(copies)
+            rejections.update(rejected)
+            progress.update()
+            progress.set_postfix(accepted=len(accepted), tried=sum(tried.values()))
+    finally:
+        progress.close()
+        if pool is not None:
+            pool.close()
+            pool.join()
     log.info(
         "augmented %d demonstrations for %s: %d of %d candidates accepted; rejections %s",
         len(demos),
@@ -500,12 +538,15 @@ def _save_cache(directory: Path, result: AugmentationResult) -> None:
 
 
 def augment(
-    demos: Sequence[Demonstration], embodiment: str, config: AugmentationConfig | None = None
+    demos: Sequence[Demonstration],
+    embodiment: str,
+    config: AugmentationConfig | None = None,
+    workers: int | None = None,
 ) -> AugmentationResult:
     """Augments demonstrations over ``embodiment``'s workspace (see the module docstring).
 
-    Demonstrations are processed in order of their ids, one scene per object (convex-hull
-    collision: only the arm's kinematics matter); candidate ``k`` accepted for demo ``d`` gets
+    Demonstrations are processed in order of their ids on one scene of the embodiment per
+    worker (only the arm's kinematics matter); candidate ``k`` accepted for demo ``d`` gets
     id ``f"{d.demo_id}/aug{k:02d}"`` and metadata ``parent_id``, ``dx``, ``dy`` (m) and
     ``yaw`` (rad) of its ``T′`` (:func:`rigid_transform`). Sampling is deterministic per
     ``(config.seed, demo_id)``. The result is cached under
@@ -517,6 +558,8 @@ def augment(
         demos: Right-hand demonstrations with unique ids, in any table frame.
         embodiment: Registered embodiment name.
         config: Parameters; defaults to :class:`AugmentationConfig()`.
+        workers: Processes (fork) checking candidates; None: up to 2 (the results do not
+            depend on it).
 
     Returns:
         The accepted copies with counts per object and per rejection reason.
@@ -537,7 +580,9 @@ def augment(
     if cached is not None:
         log.info("loaded %d augmented demonstrations from %s", len(cached.demos), directory)
         return cached
-    result = _run(ordered, spec, config)
+    result = _run(
+        ordered, spec, config, workers if workers is not None else min(2, os.cpu_count() or 1)
+    )
     _save_cache(directory, result)
     return result
 

@@ -184,7 +184,7 @@ def test_augment_is_deterministic_cached_and_counted(cache, monkeypatch, tmp_pat
         keypoints=unreachable.keypoints + np.array([0.0, 0.0, 2.0])
     )
     demos = [_demo(demo_id="test/b"), _demo((0.45, 0.0), "test/a"), unreachable]
-    first = augment(demos, EMBODIMENT, CONFIG)
+    first = augment(demos, EMBODIMENT, CONFIG, workers=2)
 
     (x_lo, x_hi), (y_lo, y_hi) = SPEC.workspace
     assert [d.demo_id for d in first.demos] == [
@@ -217,7 +217,7 @@ def test_augment_is_deterministic_cached_and_counted(cache, monkeypatch, tmp_pat
     monkeypatch.setattr(augmentation, "check_feasible", real)
 
     monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / "fresh"))
-    second = augment(demos, EMBODIMENT, CONFIG)
+    second = augment(demos, EMBODIMENT, CONFIG, workers=1)  # first ran on 2 worker processes
     for runs in (cached, second):
         assert [d.demo_id for d in runs.demos] == [d.demo_id for d in first.demos]
         for a, b in zip(runs.demos, first.demos, strict=True):
