@@ -278,8 +278,6 @@ def settle_motion(
     root.option.impratio = config.impratio
     root.worldbody.add("geom", name="table", type="plane", size=[2, 2, 0.1])
     add_object(root, name, scale, config)
-    for kind in ("geom", "mesh"):  # the visual mesh only slows serialisation down
-        root.find(kind, "object_visual").remove()
     model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
     data = mujoco.MjData(model)
     tilt = _tilt(up)
