@@ -112,6 +112,7 @@ class FeasibilityResult:
         max_rotation_error: Largest IK rotation error (rad) over the frames checked.
         max_joint_step: Largest arm joint step |q_t − q_{t−1}| (rad) over the frames checked.
         failed_check: Which check failed; None when feasible.
+        first_arm_q: Arm joints found for the first frame (a warm start for siblings).
     """
 
     feasible: bool
@@ -120,6 +121,7 @@ class FeasibilityResult:
     max_rotation_error: float
     max_joint_step: float
     failed_check: FailedCheck | None = None
+    first_arm_q: np.ndarray | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -271,6 +273,7 @@ def check_feasible(
     max_position_error: float = 0.02,
     max_rotation_error: float = 0.3,
     step_factor: float = 1.2,
+    seed_arm_q: np.ndarray | None = None,
 ) -> FeasibilityResult:
     """Whether the arm can follow the demonstration's palm targets smoothly.
 
@@ -290,6 +293,8 @@ def check_feasible(
         max_position_error: Position error bound (m).
         max_rotation_error: Rotation error bound (rad).
         step_factor: Factor on the per-step joint bound.
+        seed_arm_q: Arm joints to warm-start the first frame from (e.g. the first frame of a
+            sibling candidate); the home-and-random-seeds search runs only if it fails.
 
     Returns:
         The verdict; ``reason`` names the first failing frame and check.
@@ -305,12 +310,27 @@ def check_feasible(
     qpos = scene.model.qpos0.copy()
     qpos[index.qpos_adr] = scene.home
     previous: np.ndarray | None = None
+    first_arm_q: np.ndarray | None = None
     worst_pos = worst_rot = worst_step = 0.0
     for k, (position, quat) in enumerate(zip(positions, quats, strict=True)):
         if previous is None:
-            result = ik.solve_multi_seed(
-                qpos, position, quat, pos_tol=IK_POS_TOL, rot_tol=IK_ROT_TOL
-            )
+            result = None
+            if seed_arm_q is not None:
+                seeded = qpos.copy()
+                seeded[arm_adr] = seed_arm_q
+                result = ik.solve(
+                    seeded,
+                    position,
+                    quat,
+                    iterations=WARM_ITERATIONS,
+                    pos_tol=IK_POS_TOL,
+                    rot_tol=IK_ROT_TOL,
+                )
+            if result is None or not result.converged:
+                result = ik.solve_multi_seed(
+                    qpos, position, quat, pos_tol=IK_POS_TOL, rot_tol=IK_ROT_TOL
+                )
+            first_arm_q = result.arm_q
         else:
             result = ik.solve(
                 qpos,
@@ -353,6 +373,7 @@ def check_feasible(
                 max_rotation_error=worst_rot,
                 max_joint_step=worst_step,
                 failed_check=failed,
+                first_arm_q=first_arm_q,
             )
         previous = result.arm_q
         qpos[arm_adr] = previous
@@ -362,6 +383,7 @@ def check_feasible(
         max_position_error=worst_pos,
         max_rotation_error=worst_rot,
         max_joint_step=worst_step,
+        first_arm_q=first_arm_q,
     )
 
 
@@ -382,6 +404,7 @@ def _augment_one(
     start = demo.object_pos[0, :2]
     accepted: list[Demonstration] = []
     tried = 0
+    seed_arm_q = None  # the first frame of the last feasible sibling: a close warm start
     while len(accepted) < config.samples_per_demo and tried < config.max_tries_per_demo:
         tried += 1
         x, y = rng.uniform((x_lo, y_lo), (x_hi, y_hi))
@@ -395,10 +418,12 @@ def _augment_one(
             max_position_error=config.max_position_error,
             max_rotation_error=config.max_rotation_error,
             step_factor=config.step_factor,
+            seed_arm_q=seed_arm_q,
         )
         if not verdict.feasible:
             rejections[str(verdict.failed_check)] += 1
             continue
+        seed_arm_q = verdict.first_arm_q
         accepted.append(
             candidate.with_updates(
                 demo_id=f"{demo.demo_id}/aug{len(accepted):02d}",

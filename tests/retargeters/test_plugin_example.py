@@ -1,0 +1,144 @@
+"""Retargeter plugins: the example package installs, registers and runs like a built-in; broken ones are named."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+import types
+from collections.abc import Iterator
+from importlib.metadata import EntryPoint, PackageNotFoundError, distribution
+from pathlib import Path
+
+import pytest
+
+import bench.registry
+import bench.retargeters
+from bench.errors import PluginError
+from bench.registry import Registry
+from bench.retargeters import make_retargeter
+
+from . import kinematics
+
+EXAMPLE = Path(__file__).parents[2] / "examples" / "my_retargeter"
+GROUP = "bench.retargeters"
+
+RUN_EXAMPLE = """
+import json
+import numpy as np
+from bench.human.augmentation import anchor_to_workspace
+from bench.human.synthetic import SyntheticConfig, load_or_generate
+from bench.human.timebase import resample
+from bench.retargeters import RETARGETERS, RobotKinematics, make_retargeter
+from bench.retargeters.quality import summarize
+from bench.scenes.table_top import SceneConfig, make_scene
+
+scene = make_scene("leap_ur5e", "005_tomato_soup_can", config=SceneConfig(collision="hull"))
+kinematics = RobotKinematics(scene.model, scene.index, scene.spec)
+demos = load_or_generate(["005_tomato_soup_can"], SyntheticConfig(trajectories_per_object=1))
+demo = resample(anchor_to_workspace(demos, scene.spec)[0], 10.0)
+retargeter = make_retargeter("my_scaled_position", kinematics)
+result = retargeter.retarget(demo, scene.home)
+lower, upper = scene.index.lower, scene.index.upper
+print(json.dumps({
+    "names": RETARGETERS.names(),
+    "type": type(retargeter).__module__ + "." + type(retargeter).__name__,
+    "frames": len(result.q),
+    "finite": bool(np.isfinite(result.q).all()),
+    "within_limits": bool(((result.q >= lower - 1e-9) & (result.q <= upper + 1e-9)).all()),
+    "summary": summarize(result, retargeter, demo),
+}))
+"""
+
+
+def _installed(name: str) -> bool:
+    try:
+        distribution(name)
+    except PackageNotFoundError:
+        return False
+    return True
+
+
+@pytest.fixture
+def example_installed() -> Iterator[None]:
+    """The example package, installed editable into this environment (removed after if we added it)."""
+    pip = subprocess.run([sys.executable, "-m", "pip", "--version"], capture_output=True)
+    if pip.returncode != 0:
+        pytest.skip(f"pip is not available in {sys.executable}; cannot install the example plugin")
+    was_installed = _installed("my-retargeter")
+    command = [sys.executable, "-m", "pip", "install", "--no-deps", "-e", str(EXAMPLE)]
+    if importlib.util.find_spec("setuptools") is not None:
+        command.insert(-2, "--no-build-isolation")  # build offline with the installed setuptools
+    install = subprocess.run(command, capture_output=True, text=True)
+    assert install.returncode == 0, install.stdout + install.stderr
+    yield
+    if not was_installed:
+        subprocess.run(
+            [sys.executable, "-m", "pip", "uninstall", "-y", "my-retargeter"], capture_output=True
+        )
+
+
+@pytest.mark.slow
+def test_example_plugin_is_found_by_entry_point_and_runs_like_a_builtin(
+    example_installed: None, tmp_path: Path
+) -> None:
+    # A fresh interpreter (this one's registry may have scanned the entry points already), run
+    # away from examples/, where ``my_retargeter`` would name the project folder instead.
+    run = subprocess.run(
+        [sys.executable, "-c", RUN_EXAMPLE], capture_output=True, text=True, cwd=tmp_path
+    )
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout.strip().splitlines()[-1])
+    assert "my_scaled_position" in report["names"]
+    assert {"position", "vector", "dexpilot"} <= set(report["names"])
+    assert report["type"] == "my_retargeter.ScaledFingertipRetargeter"
+    assert report["frames"] > 10
+    assert report["finite"] and report["within_limits"]
+    assert report["summary"]["failures"] == 0
+    assert report["summary"]["keypoint_error_m"] < 0.06  # fingertips tracked, middles free
+
+
+def _fake_plugin(monkeypatch: pytest.MonkeyPatch, module: types.ModuleType, value: str) -> None:
+    """A fresh retargeter registry whose only plugin is the entry point ``broken = value``."""
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    entry = EntryPoint(name="broken", value=value, group=GROUP)
+    monkeypatch.setattr(
+        bench.registry, "entry_points", lambda group: [entry] if group == GROUP else []
+    )
+    monkeypatch.setattr(bench.retargeters, "RETARGETERS", Registry("retargeter", GROUP))
+
+
+def test_plugin_whose_factory_raises_gives_a_plugin_error_naming_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    module = types.ModuleType("fake_bench_plugin")
+
+    def factory(kinematics: object, **config: object) -> None:
+        raise RuntimeError("no such hand")
+
+    module.factory = factory  # type: ignore[attr-defined]
+    _fake_plugin(monkeypatch, module, "fake_bench_plugin:factory")
+    with pytest.raises(PluginError, match=r"retargeter 'broken'.*no such hand"):
+        make_retargeter("broken", kinematics("leap_ur5e"))
+
+
+def test_plugin_that_fails_to_load_gives_a_plugin_error_naming_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    _fake_plugin(monkeypatch, types.ModuleType("fake_bench_plugin"), "fake_bench_plugin:missing")
+    with pytest.raises(
+        PluginError, match=r"retargeter plugin 'broken' \(fake_bench_plugin:missing\)"
+    ):
+        make_retargeter("broken", kinematics("leap_ur5e"))
+
+
+def test_reference_plugin_without_its_extra_names_the_install_command(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    for module in ("dex_retargeting", "dex_retargeting.retargeting_config"):
+        monkeypatch.setitem(sys.modules, module, None)  # import fails as if not installed
+    with pytest.raises(
+        PluginError, match=r"dex_retargeting_vector.*pip install -e '\.\[reference\]'"
+    ):
+        make_retargeter("dex_retargeting_vector", kinematics("leap_ur5e"))
