@@ -22,7 +22,9 @@ from bench.human.hand_frames import palm_center, wrist_frame
 from bench.retargeters.kinematics import RobotKinematics
 
 
-def palm_target(keypoints: np.ndarray, object_pos: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+def palm_target(
+    keypoints: np.ndarray, object_pos: np.ndarray, alpha: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Palm-site target position (3,) and wxyz quaternion (4,) for one frame of human keypoints."""
     _, rotation = wrist_frame(keypoints)
     quat = np.zeros(4)
@@ -46,10 +48,14 @@ class WristTracker:
         self.ik = PalmIK(kinematics.model, kinematics.index)
         self._qpos = kinematics.data.qpos.copy()
 
-    def arm_targets(self, keypoints: np.ndarray, object_pos: np.ndarray, q_prev: np.ndarray) -> np.ndarray:
+    def arm_targets(
+        self, keypoints: np.ndarray, object_pos: np.ndarray, q_prev: np.ndarray
+    ) -> np.ndarray:
         """Arm joint angles (num_arm,) putting the palm at the target of this frame."""
         index = self.kinematics.index
         self._qpos[index.qpos_adr] = q_prev
         position, quat = palm_target(keypoints, object_pos, self.alpha)
-        result = self.ik.solve(self._qpos, position, quat, iterations=self.iterations, pos_tol=2e-3, rot_tol=2e-2)
+        result = self.ik.solve(
+            self._qpos, position, quat, iterations=self.iterations, pos_tol=2e-3, rot_tol=2e-2
+        )
         return result.arm_q
