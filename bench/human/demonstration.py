@@ -8,6 +8,7 @@ frame origin plus a wxyz quaternion, per frame.
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -151,3 +152,73 @@ def load_demonstration(path: str | os.PathLike[str]) -> Demonstration:
         raise DataFormatError(f"{path}: demonstration file not found") from exc
     except Exception as exc:
         raise DataFormatError(f"{path}: corrupt or truncated demonstration file ({exc})") from exc
+
+
+def save_demonstrations(demos: list[Demonstration], path: str | os.PathLike[str]) -> None:
+    """Writes many demonstrations to ONE compressed ``.npz`` bundle, atomically.
+
+    Arrays are concatenated along time with per-demo offsets; the scalar fields and metadata
+    go to a JSON header. Loading one bundle is much faster than one file per demonstration.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lengths = np.array([d.num_frames for d in demos], dtype=np.int64)
+    header = [
+        {
+            "demo_id": d.demo_id,
+            "object_name": d.object_name,
+            "fps": d.fps,
+            "contact_frame": d.contact_frame,
+            "lift_frame": d.lift_frame,
+            "hand_side": d.hand_side,
+            "source": d.source,
+            "metadata": d.metadata,
+        }
+        for d in demos
+    ]
+    empty = np.zeros((0, NUM_KEYPOINTS, 3))
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+    np.savez_compressed(
+        tmp,
+        schema_version=SCHEMA_VERSION,
+        header=json.dumps(header),
+        lengths=lengths,
+        keypoints=np.concatenate([d.keypoints for d in demos]) if demos else empty,
+        object_pos=np.concatenate([d.object_pos for d in demos]) if demos else np.zeros((0, 3)),
+        object_quat=np.concatenate([d.object_quat for d in demos]) if demos else np.zeros((0, 4)),
+    )
+    os.replace(tmp, path)
+
+
+def load_demonstrations(path: str | os.PathLike[str]) -> list[Demonstration]:
+    """Reads a bundle written by :func:`save_demonstrations`.
+
+    Raises:
+        DataFormatError: the file is missing, corrupt, truncated or of another schema version.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            version = int(data["schema_version"])
+            if version != SCHEMA_VERSION:
+                raise DataFormatError(
+                    f"{path}: demonstration schema version {version}, this bench reads version {SCHEMA_VERSION}"
+                )
+            header = json.loads(str(data["header"]))
+            offsets = np.concatenate([[0], np.cumsum(data["lengths"])])
+            keypoints, positions, quats = data["keypoints"], data["object_pos"], data["object_quat"]
+            return [
+                Demonstration(
+                    keypoints=keypoints[a:b].copy(),
+                    object_pos=positions[a:b].copy(),
+                    object_quat=quats[a:b].copy(),
+                    **fields,
+                )
+                for fields, a, b in zip(header, offsets[:-1], offsets[1:], strict=True)
+            ]
+    except DataFormatError:
+        raise
+    except FileNotFoundError as exc:
+        raise DataFormatError(f"{path}: demonstration bundle not found") from exc
+    except Exception as exc:
+        raise DataFormatError(f"{path}: corrupt or truncated demonstration bundle ({exc})") from exc

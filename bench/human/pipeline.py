@@ -10,26 +10,35 @@ augmented set), so a second call costs the loading only.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
+import os
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from bench.embodiments import EMBODIMENTS
-from bench.errors import MissingAssetError
+from bench.errors import DataFormatError, MissingAssetError
 from bench.human.augmentation import (
+    CACHE_VERSION,
     AugmentationConfig,
     AugmentationResult,
+    ObjectCounts,
     anchor_to_workspace,
     augment,
 )
-from bench.human.demonstration import Demonstration
+from bench.human.demonstration import Demonstration, load_demonstrations, save_demonstrations
 from bench.human.dexycb import load_dexycb
 from bench.human.filtering import FilterConfig, filter_demonstrations
 from bench.human.splits import SplitConfig, split_demonstrations
-from bench.human.synthetic import SyntheticConfig, load_or_generate
+from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_generate
 from bench.objects import OBJECT_SETS
+from bench.paths import cache_dir
+
+PIPELINE_VERSION = 1
+"""Bumped whenever a stage changes what it produces (invalidates prepared-data caches)."""
 
 log = logging.getLogger(__name__)
 
@@ -145,12 +154,92 @@ def load_source(
     return list(result.demos), result.summary()
 
 
+def _prepared_dir(embodiment: str, config: DataConfig, objects: str) -> Path:
+    key = json.dumps(
+        {
+            "pipeline": PIPELINE_VERSION,
+            "generator": GENERATOR_VERSION,
+            "augmentation": CACHE_VERSION,
+            "embodiment": repr(EMBODIMENTS.get(embodiment)),
+            "objects": list(OBJECT_SETS.get(objects)),
+            "config": asdict(config),
+        },
+        sort_keys=True,
+        default=str,
+    )
+    return (
+        cache_dir()
+        / "human"
+        / "prepared"
+        / embodiment
+        / hashlib.sha256(key.encode()).hexdigest()[:16]
+    )
+
+
+def _save_prepared(folder: Path, prepared: PreparedData) -> None:
+    for name in ("train", "test_seen", "test_unseen"):
+        save_demonstrations(list(prepared.split(name)), folder / f"{name}.npz")
+    aug = prepared.augmentation
+    manifest = {
+        "loaded": prepared.loaded,
+        "dropped": prepared.dropped,
+        "augmentation": None
+        if aug is None
+        else {
+            "per_object": {k: asdict(v) for k, v in aug.per_object.items()},
+            "rejections": aug.rejections,
+        },
+    }
+    tmp = folder / f".manifest.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(manifest, sort_keys=True))
+    os.replace(tmp, folder / "manifest.json")  # written last: its presence marks a complete set
+
+
+def _load_prepared(folder: Path, embodiment: str) -> PreparedData | None:
+    if not (folder / "manifest.json").is_file():
+        return None
+    try:
+        manifest = json.loads((folder / "manifest.json").read_text())
+        splits = {
+            name: tuple(load_demonstrations(folder / f"{name}.npz"))
+            for name in ("train", "test_seen", "test_unseen")
+        }
+    except (DataFormatError, ValueError, KeyError) as exc:
+        log.warning("prepared data cache %s is unreadable (%s); recomputing", folder, exc)
+        return None
+    aug = manifest["augmentation"]
+    augmentation = None
+    if aug is not None:
+        augmentation = AugmentationResult(
+            demos=tuple(d for d in splits["train"] if "parent_id" in d.metadata),
+            per_object={k: ObjectCounts(**v) for k, v in aug["per_object"].items()},
+            rejections=aug["rejections"],
+        )
+    return PreparedData(
+        embodiment=embodiment,
+        **splits,
+        loaded=manifest["loaded"],
+        dropped=manifest["dropped"],
+        augmentation=augmentation,
+    )
+
+
 def prepare_data(
     embodiment: str, config: DataConfig | None = None, objects: str = "all"
 ) -> PreparedData:
-    """Runs the pipeline for ``embodiment`` on the object set ``objects``."""
+    """Runs the pipeline for ``embodiment`` on the object set ``objects``.
+
+    With the synthetic source the result is cached as three bundles under
+    ``cache_dir()/human/prepared/<embodiment>/<key>/`` (key: a hash of the config, the
+    embodiment spec, the object set and the stage versions), so a second call only loads them.
+    """
     config = config or DataConfig()
     spec = EMBODIMENTS.get(embodiment)
+    folder = _prepared_dir(embodiment, config, objects) if config.source == "synthetic" else None
+    if folder is not None:
+        cached = _load_prepared(folder, embodiment)
+        if cached is not None:
+            return cached
     names = OBJECT_SETS.get(objects)
     demos, dropped = load_source(config, names)
     filtered = filter_demonstrations(demos, config.filter)
@@ -172,7 +261,7 @@ def prepare_data(
         len(splits.test_seen),
         len(splits.test_unseen),
     )
-    return PreparedData(
+    prepared = PreparedData(
         embodiment=embodiment,
         train=train,
         test_seen=tuple(splits.test_seen),
@@ -181,3 +270,6 @@ def prepare_data(
         dropped=dropped,
         augmentation=augmentation,
     )
+    if folder is not None:
+        _save_prepared(folder, prepared)
+    return prepared

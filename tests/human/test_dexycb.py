@@ -17,7 +17,7 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
-from bench.errors import MissingAssetError, UnknownNameError
+from bench.errors import DataFormatError, MissingAssetError, UnknownNameError
 from bench.human import dexycb
 from bench.human.demonstration import Demonstration, load_demonstration, save_demonstration
 from bench.human.dexycb import load_dexycb
@@ -454,3 +454,32 @@ def test_round_trip_through_save_and_load(tmp_path: Path) -> None:
     assert (loaded.contact_frame, loaded.lift_frame) == (demo.contact_frame, demo.lift_frame)
     assert (loaded.demo_id, loaded.source, loaded.fps) == (demo.demo_id, "dexycb", 30.0)
     assert loaded.metadata == demo.metadata
+
+
+def test_demonstration_bundle_round_trips_and_rejects_garbage(tmp_path: Path) -> None:
+    from bench.human.demonstration import load_demonstrations, save_demonstrations
+
+    demos = [
+        Demonstration(
+            demo_id=f"bundle/{i}",
+            object_name="025_mug",
+            keypoints=np.random.default_rng(i).normal(size=(5 + i, 21, 3)),
+            object_pos=np.zeros((5 + i, 3)),
+            object_quat=np.tile([1.0, 0, 0, 0], (5 + i, 1)),
+            fps=30.0,
+            contact_frame=1,
+            lift_frame=2,
+            metadata={"k": str(i)},
+        )
+        for i in range(3)
+    ]
+    path = tmp_path / "bundle.npz"
+    save_demonstrations(demos, path)
+    loaded = load_demonstrations(path)
+    assert [d.demo_id for d in loaded] == [d.demo_id for d in demos]
+    for a, b in zip(loaded, demos, strict=True):
+        np.testing.assert_array_equal(a.keypoints, b.keypoints)
+        assert a.metadata == b.metadata and a.num_frames == b.num_frames
+    path.write_bytes(b"not a zip file")
+    with pytest.raises(DataFormatError, match="corrupt or truncated demonstration bundle"):
+        load_demonstrations(path)

@@ -74,3 +74,31 @@ def test_dexycb_without_a_path_is_a_clear_error(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert str(tmp_path / "nope") in result.stderr
+
+
+def test_prepared_data_is_cached_as_bundles(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from bench.human import pipeline
+    from bench.human.augmentation import AugmentationConfig
+    from bench.human.synthetic import SyntheticConfig
+
+    monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path))
+    config = DataConfig(
+        synthetic=SyntheticConfig(trajectories_per_object=2),
+        augmentation=AugmentationConfig(samples_per_demo=1, max_tries_per_demo=2),
+    )
+    first = pipeline.prepare_data("leap_ur5e", config, "unseen")
+
+    def fail(*args, **kwargs):
+        raise AssertionError("the pipeline ran again on a cached configuration")
+
+    monkeypatch.setattr(pipeline, "load_source", fail)
+    second = pipeline.prepare_data("leap_ur5e", config, "unseen")
+    assert second.summary() == first.summary()
+    for name in ("train", "test_seen", "test_unseen"):
+        a, b = first.split(name), second.split(name)
+        assert [d.demo_id for d in a] == [d.demo_id for d in b]
+        for x, y in zip(a, b, strict=True):
+            assert (x.keypoints == y.keypoints).all() and x.metadata == y.metadata
+    assert len(first.test_unseen) > 0 and not first.train  # unseen objects never train
