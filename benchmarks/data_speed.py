@@ -80,8 +80,9 @@ def main() -> None:
         print(
             f"| {run} | {gen:.1f} | {filt:.1f} | {aug:.1f} | {total:.1f} | {n} | {k} | {train} | {acc}/{tried} |"
         )
+    print(f"| cached (prepare_data) | | | | {cached_s:.2f} | | | {len(prepared.train)} | |")
     print(
-        f"\ncached / cold total: {rows[1][4] / rows[0][4]:.3f}; peak resident memory {peak_mb:.0f} MB"
+        f"\ncached / cold total: {cached_s / rows[0][4]:.4f}; peak resident memory {peak_mb:.0f} MB"
     )
     print(
         f"splits: train {len(prepared.train)} (with augmented), test_seen {len(prepared.test_seen)}, test_unseen {len(prepared.test_unseen)}"
