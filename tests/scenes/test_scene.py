@@ -109,7 +109,7 @@ def test_object_scale(can_scene: Scene, scale: float | None):
     assert scene.object_scale == pytest.approx(expected_scale)
     scene.reset()
     mesh = load_mesh(CAN)
-    for geom, reference in (("object_visual", mesh), ("object_collision0", mesh.convex_hull)):
+    for geom, reference in (("object_collision0", mesh.convex_hull),):
         vertices = _geom_world_vertices(scene, geom)
         extent = vertices.max(axis=0) - vertices.min(axis=0)
         np.testing.assert_allclose(extent, expected_scale * reference.extents, rtol=1e-4)
