@@ -11,7 +11,7 @@ from typing import Any
 
 from bench.errors import PluginError
 from bench.registry import Registry
-from bench.retargeters.base import RetargeterConfig, Retargeter, RetargetingFailure, RetargetResult
+from bench.retargeters.base import Retargeter, RetargeterConfig, RetargetingFailure, RetargetResult
 from bench.retargeters.kinematics import RobotKinematics
 
 RetargeterFactory = Callable[..., Retargeter]
@@ -30,7 +30,9 @@ def make_retargeter(name: str, kinematics: RobotKinematics, **config: Any) -> Re
     except Exception as exc:
         raise PluginError(f"retargeter '{name}' ({factory!r}) failed to build: {exc!r}") from exc
     if not isinstance(retargeter, Retargeter):
-        raise PluginError(f"retargeter '{name}' returned {type(retargeter).__name__}, not a bench Retargeter")
+        raise PluginError(
+            f"retargeter '{name}' returned {type(retargeter).__name__}, not a bench Retargeter"
+        )
     return retargeter
 
 
