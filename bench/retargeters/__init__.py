@@ -47,5 +47,6 @@ __all__ = [
 ]
 
 from bench.retargeters import dexpilot as _dexpilot  # noqa: E402,F401
+from bench.retargeters import geort as _geort  # noqa: E402,F401
 from bench.retargeters import position as _position  # noqa: E402,F401
 from bench.retargeters import vector as _vector  # noqa: E402,F401
