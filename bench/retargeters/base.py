@@ -17,13 +17,46 @@ from dataclasses import dataclass
 import numpy as np
 
 from bench.embodiments.spec import EmbodimentSpec
-from bench.errors import BenchError
+from bench.errors import BenchError, DataFormatError, PluginError
 from bench.human.demonstration import Demonstration
 from bench.retargeters.kinematics import RobotKinematics
 
 
 class RetargetingFailure(BenchError, RuntimeError):
     """A retargeter's solver failed on one frame (infeasible QP, diverging fit, NaN)."""
+
+
+MAX_KEYPOINT_GAP = 5
+"""Longest run of frames with missing (NaN) keypoints that is interpolated (0.5 s at 10 Hz)."""
+
+
+def fill_keypoint_gaps(demo: Demonstration, max_gap: int = MAX_KEYPOINT_GAP) -> Demonstration:
+    """``demo`` with frames holding NaN keypoints linearly interpolated from their neighbours.
+
+    Raises:
+        DataFormatError: a run of more than ``max_gap`` bad frames, or bad first or last
+            frames (nothing to interpolate from); the message names the demonstration.
+    """
+    bad = ~np.isfinite(demo.keypoints).all(axis=(1, 2))
+    if not bad.any():
+        return demo
+    frames = np.flatnonzero(bad)
+    if bad[0] or bad[-1]:
+        raise DataFormatError(
+            f"{demo.demo_id}: keypoints missing at the first or last frame; rejected"
+        )
+    runs = np.split(frames, np.flatnonzero(np.diff(frames) > 1) + 1)
+    longest = max(len(r) for r in runs)
+    if longest > max_gap:
+        start = next(r[0] for r in runs if len(r) == longest)
+        raise DataFormatError(
+            f"{demo.demo_id}: {longest} consecutive frames from frame {start} have missing keypoints (> {max_gap}); rejected"
+        )
+    good = np.flatnonzero(~bad)
+    flat = demo.keypoints.reshape(demo.num_frames, -1).copy()
+    for column in range(flat.shape[1]):
+        flat[bad, column] = np.interp(frames, good, flat[good, column])
+    return demo.with_updates(keypoints=flat.reshape(demo.keypoints.shape))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,13 +139,19 @@ class Retargeter(ABC):
         except RetargetingFailure:
             self.failures += 1
             q = self.q_prev
+        except Exception as exc:  # a plugin's bug must name the plugin
+            raise PluginError(f"retargeter '{self.name}' raised on a frame: {exc!r}") from exc
         q = np.clip(q, self.q_prev - self.max_step, self.q_prev + self.max_step)
         q = np.clip(q, self.lower, self.upper)
         self.q_prev = q
         return q.copy(), time.perf_counter() - start
 
     def retarget(self, demo: Demonstration, q0: np.ndarray) -> RetargetResult:
-        """Retargets ``demo`` (already at the control rate) frame by frame from ``q0``."""
+        """Retargets ``demo`` (already at the control rate) frame by frame from ``q0``.
+
+        Frames with missing keypoints are interpolated first (:func:`fill_keypoint_gaps`).
+        """
+        demo = fill_keypoint_gaps(demo)
         self.reset(q0)
         out = np.zeros((demo.num_frames, len(self.lower)))
         times = np.zeros(demo.num_frames)
