@@ -135,8 +135,10 @@ def test_finger_chains_are_the_joints_from_palm_to_tip():
 
 def test_chamfer_matches_the_distance_matrix_in_value_and_gradient():
     gen = torch.Generator().manual_seed(0)
-    points = torch.randn(64, 3, 3, generator=gen, requires_grad=True)
-    targets = torch.randn(50, 3, 3, generator=gen)
+    points = torch.randn(64, 3, 3, generator=gen, dtype=torch.float64, requires_grad=True)
+    targets = torch.randn(
+        50, 3, 3, generator=gen, dtype=torch.float64
+    )  # float32 cdist is off by 2e-5
     squared = torch.cdist(points.transpose(0, 1), targets.transpose(0, 1)).square()
     reference = (squared.min(2).values.mean(1) + squared.min(1).values.mean(1)).sum()
     (grad_ref,) = torch.autograd.grad(reference, points)
