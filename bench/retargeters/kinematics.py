@@ -29,7 +29,7 @@ class RobotKinematics:
         self.spec = spec
         self.data = mujoco.MjData(model)
         self._jac = np.zeros((3, model.nv))
-        self._jac_rot = np.zeros((3, model.nv))
+        self._keypoint_jacs = np.zeros((len(index.keypoint_sites), 3, model.nv))
 
     @property
     def num_joints(self) -> int:
@@ -54,8 +54,9 @@ class RobotKinematics:
     def keypoints_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``f(q)`` (N, 3) and ``J(q)`` (N, 3, n)."""
         points = self.keypoints(q)
-        jacobians = np.stack([self.site_jacobian(int(s)) for s in self.index.keypoint_sites])
-        return points, jacobians
+        for jac, site in zip(self._keypoint_jacs, self.index.keypoint_sites, strict=True):
+            mujoco.mj_jacSite(self.model, self.data, jac, None, int(site))
+        return points, self._keypoint_jacs[:, :, self.index.dof_adr]  # fancy indexing: a copy
 
     def palm_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Palm-site position (3,) and rotation matrix (3, 3) at ``q``."""
