@@ -300,7 +300,6 @@ class Scene:
         self.data.qpos[self._object_qpos : self._object_qpos + 7] = self.initial_object_pose
         self.data.ctrl[self.index.actuator_ids] = self.index.ctrl_map @ self.home
         mujoco.mj_forward(self.model, self.data)
-        self._targets = self.home.copy()
 
     def step(self, joint_targets: np.ndarray) -> None:
         """One control step: hold PD position targets (clipped to joint limits) for ``dt``.
@@ -310,7 +309,6 @@ class Scene:
                 position outside the bounds of :class:`SceneConfig`.
         """
         targets = np.clip(np.asarray(joint_targets, float), self.index.lower, self.index.upper)
-        self._targets = targets
         self.data.ctrl[self.index.actuator_ids] = self.index.ctrl_map @ targets
         warnings_before = self.data.warning.number[_BAD_STATE_WARNINGS].copy()
         mujoco.mj_step(self.model, self.data, nstep=self._nsub)
@@ -348,10 +346,6 @@ class Scene:
     def joint_positions(self) -> np.ndarray:
         """Robot joint angles, arm then hand, (n,)."""
         return self.data.qpos[self.index.qpos_adr].copy()
-
-    def joint_targets(self) -> np.ndarray:
-        """The joint targets currently held, (n,)."""
-        return self._targets.copy()
 
     def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object centre of mass (3,) and orientation, wxyz (4,), table frame."""

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+import trimesh
 
 import bench.objects.mesh as mesh_module
 from bench.errors import UnknownNameError
@@ -185,3 +186,16 @@ def test_masses_positive_and_ids_unique():
         assert spec.shape in ("cylinder", "box", "small")
     assert [s.name for s in specs] == OBJECTS.names()
     assert len({s.ycb_id for s in specs}) == 20
+
+
+def test_surface_points_lie_on_the_scaled_surface():
+    from bench.objects import surface_points
+
+    points = surface_points("005_tomato_soup_can", count=256, scale=1.6, seed=3)
+    assert points.shape == (256, 3)
+    mesh = load_mesh("005_tomato_soup_can")
+    _, distance, _ = trimesh.proximity.closest_point_naive(mesh, points[:32] / 1.6)
+    assert np.max(distance) < 1e-6
+    assert np.array_equal(
+        points, surface_points("005_tomato_soup_can", count=256, scale=1.6, seed=3)
+    )
