@@ -28,6 +28,7 @@ from bench.human.augmentation import (
     ObjectCounts,
     anchor_to_workspace,
     augment,
+    rigid_transform,
 )
 from bench.human.demonstration import Demonstration, load_demonstrations, save_demonstrations
 from bench.human.dexycb import load_dexycb
@@ -37,7 +38,7 @@ from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_ge
 from bench.objects import OBJECT_SETS
 from bench.paths import cache_dir
 
-PIPELINE_VERSION = 1
+PIPELINE_VERSION = 2
 """Bumped whenever a stage changes what it produces (invalidates prepared-data caches)."""
 
 log = logging.getLogger(__name__)
@@ -177,12 +178,26 @@ def _prepared_dir(embodiment: str, config: DataConfig, objects: str) -> Path:
 
 
 def _save_prepared(folder: Path, prepared: PreparedData) -> None:
-    for name in ("train", "test_seen", "test_unseen"):
+    """Bundles of the original demonstrations; augmented copies as (parent, id, metadata) only.
+
+    An augmented copy is ``rigid_transform(parent, (dx, dy), yaw)`` with the floats kept in
+    its metadata (``str(float)`` round-trips exactly), so it is rebuilt on load bit for bit
+    instead of storing ~12x the keypoints.
+    """
+    originals = [d for d in prepared.train if "parent_id" not in d.metadata]
+    copies = [
+        {"demo_id": d.demo_id, "metadata": d.metadata}
+        for d in prepared.train
+        if "parent_id" in d.metadata
+    ]
+    save_demonstrations(originals, folder / "train.npz")
+    for name in ("test_seen", "test_unseen"):
         save_demonstrations(list(prepared.split(name)), folder / f"{name}.npz")
     aug = prepared.augmentation
     manifest = {
         "loaded": prepared.loaded,
         "dropped": prepared.dropped,
+        "augmented_copies": copies,
         "augmentation": None
         if aug is None
         else {
@@ -204,6 +219,16 @@ def _load_prepared(folder: Path, embodiment: str) -> PreparedData | None:
             name: tuple(load_demonstrations(folder / f"{name}.npz"))
             for name in ("train", "test_seen", "test_unseen")
         }
+        parents = {d.demo_id: d for d in splits["train"]}
+        copies = tuple(
+            rigid_transform(
+                parents[c["metadata"]["parent_id"]],
+                (float(c["metadata"]["dx"]), float(c["metadata"]["dy"])),
+                float(c["metadata"]["yaw"]),
+            ).with_updates(demo_id=c["demo_id"], metadata=c["metadata"])
+            for c in manifest["augmented_copies"]
+        )
+        splits["train"] = splits["train"] + copies
     except (DataFormatError, ValueError, KeyError) as exc:
         log.warning("prepared data cache %s is unreadable (%s); recomputing", folder, exc)
         return None

@@ -85,20 +85,23 @@ def test_prepared_data_is_cached_as_bundles(
 
     monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path))
     config = DataConfig(
-        synthetic=SyntheticConfig(trajectories_per_object=2),
+        synthetic=SyntheticConfig(trajectories_per_object=1),
         augmentation=AugmentationConfig(samples_per_demo=1, max_tries_per_demo=2),
     )
-    first = pipeline.prepare_data("leap_ur5e", config, "unseen")
+    first = pipeline.prepare_data("leap_ur5e", config, "all")
 
     def fail(*args, **kwargs):
         raise AssertionError("the pipeline ran again on a cached configuration")
 
     monkeypatch.setattr(pipeline, "load_source", fail)
-    second = pipeline.prepare_data("leap_ur5e", config, "unseen")
+    second = pipeline.prepare_data("leap_ur5e", config, "all")
     assert second.summary() == first.summary()
     for name in ("train", "test_seen", "test_unseen"):
         a, b = first.split(name), second.split(name)
         assert [d.demo_id for d in a] == [d.demo_id for d in b]
         for x, y in zip(a, b, strict=True):
             assert (x.keypoints == y.keypoints).all() and x.metadata == y.metadata
-    assert len(first.test_unseen) > 0 and not first.train  # unseen objects never train
+            assert (x.object_quat == y.object_quat).all() and x.lift_frame == y.lift_frame
+    # augmented copies are stored as (parent, transform) and rebuilt bit for bit
+    assert any("parent_id" in d.metadata for d in second.train)
+    assert not {d.object_name for d in first.train} & {d.object_name for d in first.test_unseen}
