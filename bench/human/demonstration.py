@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -25,6 +26,8 @@ FINGERTIPS = (4, 8, 12, 16, 20)
 """Thumb, index, middle, ring, little fingertips."""
 FINGER_MIDDLES = (2, 6, 10, 14, 18)
 """The second keypoint per finger used by position retargeting: thumb MCP, then the PIPs."""
+
+T = TypeVar("T")
 
 HandSide = Literal["right", "left"]
 
@@ -116,11 +119,11 @@ def save_demonstration(demo: Demonstration, path: str | os.PathLike[str]) -> Non
     os.replace(tmp, path)
 
 
-def load_demonstration(path: str | os.PathLike[str]) -> Demonstration:
-    """Reads a demonstration written by :func:`save_demonstration`.
+def _read_npz(path: str | os.PathLike[str], what: str, parse: Callable[[Any], T]) -> T:
+    """Opens ``path``, checks its schema version and returns ``parse(data)``.
 
     Raises:
-        DataFormatError: the file is corrupt, truncated or of another schema version.
+        DataFormatError: the file is missing, corrupt, truncated or of another schema version.
     """
     path = Path(path)
     try:
@@ -131,27 +134,40 @@ def load_demonstration(path: str | os.PathLike[str]) -> Demonstration:
                     f"{path}: demonstration schema version {version}, this bench reads "
                     f"version {SCHEMA_VERSION}; regenerate the data set"
                 )
-            return Demonstration(
-                demo_id=str(data["demo_id"]),
-                object_name=str(data["object_name"]),
-                keypoints=np.array(data["keypoints"]),
-                object_pos=np.array(data["object_pos"]),
-                object_quat=np.array(data["object_quat"]),
-                fps=float(data["fps"]),
-                contact_frame=int(data["contact_frame"]),
-                lift_frame=int(data["lift_frame"]),
-                hand_side=str(data["hand_side"]),  # type: ignore[arg-type]
-                source=str(data["source"]),
-                metadata=dict(
-                    zip(data["meta_keys"].tolist(), data["meta_values"].tolist(), strict=True)
-                ),
-            )
+            return parse(data)
     except DataFormatError:
         raise
     except FileNotFoundError as exc:
-        raise DataFormatError(f"{path}: demonstration file not found") from exc
+        raise DataFormatError(f"{path}: {what} not found") from exc
     except Exception as exc:
-        raise DataFormatError(f"{path}: corrupt or truncated demonstration file ({exc})") from exc
+        raise DataFormatError(f"{path}: corrupt or truncated {what} ({exc})") from exc
+
+
+def load_demonstration(path: str | os.PathLike[str]) -> Demonstration:
+    """Reads a demonstration written by :func:`save_demonstration`.
+
+    Raises:
+        DataFormatError: the file is missing, corrupt, truncated or of another schema version.
+    """
+
+    def parse(data: Any) -> Demonstration:
+        return Demonstration(
+            demo_id=str(data["demo_id"]),
+            object_name=str(data["object_name"]),
+            keypoints=np.array(data["keypoints"]),
+            object_pos=np.array(data["object_pos"]),
+            object_quat=np.array(data["object_quat"]),
+            fps=float(data["fps"]),
+            contact_frame=int(data["contact_frame"]),
+            lift_frame=int(data["lift_frame"]),
+            hand_side=str(data["hand_side"]),  # type: ignore[arg-type]
+            source=str(data["source"]),
+            metadata=dict(
+                zip(data["meta_keys"].tolist(), data["meta_values"].tolist(), strict=True)
+            ),
+        )
+
+    return _read_npz(path, "demonstration file", parse)
 
 
 def save_demonstrations(demos: list[Demonstration], path: str | os.PathLike[str]) -> None:
@@ -196,29 +212,19 @@ def load_demonstrations(path: str | os.PathLike[str]) -> list[Demonstration]:
     Raises:
         DataFormatError: the file is missing, corrupt, truncated or of another schema version.
     """
-    path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            version = int(data["schema_version"])
-            if version != SCHEMA_VERSION:
-                raise DataFormatError(
-                    f"{path}: demonstration schema version {version}, this bench reads version {SCHEMA_VERSION}"
-                )
-            header = json.loads(str(data["header"]))
-            offsets = np.concatenate([[0], np.cumsum(data["lengths"])])
-            keypoints, positions, quats = data["keypoints"], data["object_pos"], data["object_quat"]
-            return [
-                Demonstration(
-                    keypoints=keypoints[a:b].copy(),
-                    object_pos=positions[a:b].copy(),
-                    object_quat=quats[a:b].copy(),
-                    **fields,
-                )
-                for fields, a, b in zip(header, offsets[:-1], offsets[1:], strict=True)
-            ]
-    except DataFormatError:
-        raise
-    except FileNotFoundError as exc:
-        raise DataFormatError(f"{path}: demonstration bundle not found") from exc
-    except Exception as exc:
-        raise DataFormatError(f"{path}: corrupt or truncated demonstration bundle ({exc})") from exc
+
+    def parse(data: Any) -> list[Demonstration]:
+        header = json.loads(str(data["header"]))
+        offsets = np.concatenate([[0], np.cumsum(data["lengths"])])
+        keypoints, positions, quats = data["keypoints"], data["object_pos"], data["object_quat"]
+        return [
+            Demonstration(
+                keypoints=keypoints[a:b].copy(),
+                object_pos=positions[a:b].copy(),
+                object_quat=quats[a:b].copy(),
+                **fields,
+            )
+            for fields, a, b in zip(header, offsets[:-1], offsets[1:], strict=True)
+        ]
+
+    return _read_npz(path, "demonstration bundle", parse)
