@@ -15,16 +15,22 @@ import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from itertools import groupby
+from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 from tqdm import tqdm
 
 from bench.embodiments import EMBODIMENTS
 from bench.errors import DataFormatError
 from bench.eval.methods import MethodContext, make_controller, method_origin
-from bench.eval.rollout import EpisodeResult, EvalConfig, failed_episode, run_episode
+from bench.eval.rollout import (
+    EpisodeResult,
+    EvalConfig,
+    failed_episode,
+    perturbed_pose,
+    run_episode,
+)
 from bench.eval.task import build_task
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, prepare_data
@@ -125,20 +131,6 @@ def _demo_seed(seed: int, demo_id: str) -> list[int]:
     return [seed, int(hashlib.sha256(demo_id.encode()).hexdigest()[:8], 16)]
 
 
-def perturbed_pose(
-    pose: np.ndarray, com: np.ndarray, config: EvalConfig, rng: np.random.Generator
-) -> np.ndarray:
-    """``pose`` (7,) shifted by uniform (dx, dy) and turned by a uniform yaw about the COM ``com``."""
-    dx, dy = rng.uniform(-config.object_xy_noise, config.object_xy_noise, 2)
-    yaw = rng.uniform(-config.object_yaw_noise, config.object_yaw_noise)
-    turn = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    quat = np.zeros(4)
-    mujoco.mju_mulQuat(quat, turn, pose[3:])
-    offset = np.zeros(3)
-    mujoco.mju_rotVecQuat(offset, pose[:3] - com, turn)
-    return np.concatenate([com + offset + [dx, dy, 0.0], quat])
-
-
 def _record(
     cell: Cell, setup: Setup, key: str, demo: Demonstration, result: EpisodeResult
 ) -> dict[str, Any]:
@@ -171,11 +163,19 @@ def _record(
     }
 
 
-def run_cell(cell: Cell, setup: Setup, key: str, *, progress: bool = True) -> list[dict[str, Any]]:
+def run_cell(
+    cell: Cell,
+    setup: Setup,
+    key: str,
+    *,
+    progress: bool = True,
+    results_dir: Path | None = None,
+) -> list[dict[str, Any]]:
     """Evaluates ``cell``; returns its episode records (``key`` is its store key).
 
+    ``results_dir`` is the store a learned method records its training in.
+
     Raises:
-        MethodNotAvailableError: the method is pending.
         BenchError: the data, an asset or the method's construction failed (the cell crashes;
             per-episode failures are records, not exceptions).
     """
@@ -198,6 +198,10 @@ def run_cell(cell: Cell, setup: Setup, key: str, *, progress: bool = True) -> li
             data_config=setup.data,
             seed=cell.seed,
             budget=asdict(setup.budget),
+            scene_config=setup.scene,
+            eval_config=setup.eval,
+            variant=setup.variant,
+            results_dir=results_dir,
         )
         controller = make_controller(cell.method, setup.methods.get(cell.method, {}), context)
         for demo in group:

@@ -2,8 +2,7 @@
 
 A job evaluates one embodiment on the cells method × split (× its seed). Every name is
 checked before any cell starts. A cell already in the results store is read back, not
-recomputed; a crashing cell is recorded with its traceback and the job goes on; a pending
-method (DexH2R, ViViDex-SP before their issues land) is reported as not available.
+recomputed; a crashing cell is recorded with its traceback and the job goes on.
 """
 
 from __future__ import annotations
@@ -24,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.embodiments import EMBODIMENTS
 from bench.eval.cells import SPLIT_SETS, SPLITS, BudgetConfig, Cell, Setup, cell_config, run_cell
-from bench.eval.methods import MethodNotAvailableError, check_available, resolve_methods
+from bench.eval.methods import resolve_methods
 from bench.eval.rollout import EvalConfig
 from bench.human.pipeline import DataConfig
 from bench.paths import REPO_ROOT
@@ -34,7 +33,7 @@ from bench.scenes.table_top import SceneConfig
 
 log = logging.getLogger(__name__)
 
-CellStatus = Literal["computed", "reused", "failed", "not_available"]
+CellStatus = Literal["computed", "reused", "failed"]
 
 
 def resolve_splits(selection: str | list[str]) -> tuple[str, ...]:
@@ -139,18 +138,12 @@ def run_job(
         key = cell_key(config)
         keys.append(key)
         start = time.perf_counter()
-        try:
-            check_available(cell.method)
-        except MethodNotAvailableError as exc:
-            report.outcomes.append(CellOutcome(cell, key, "not_available", str(exc)))
-            log.warning("%s", exc)
-            continue
         if not recompute and store.has_cell(key):
             report.outcomes.append(CellOutcome(cell, key, "reused"))
             log.info("cell %s (%s) found in the store; reused", key, _describe(cell))
             continue
         try:
-            rows = run_cell(cell, setup, key, progress=progress)
+            rows = run_cell(cell, setup, key, progress=progress, results_dir=store.root)
             store.write_cell(key, rows, config)
         except Exception as exc:  # one bad cell must not lose the others
             error = _traceback(exc)
@@ -227,17 +220,13 @@ def report_text(report: JobReport, setup: Setup) -> str:
     if report.rows is not None and len(report.rows):
         parts.append(summary_table(report.rows))
     counts = {
-        s: sum(o.status == s for o in report.outcomes)
-        for s in ("computed", "reused", "failed", "not_available")
+        s: sum(o.status == s for o in report.outcomes) for s in ("computed", "reused", "failed")
     }
     parts.append(
         f"\ncells: {counts['computed']} computed, {counts['reused']} reused from the store, "
-        f"{counts['failed']} failed, {counts['not_available']} not available"
+        f"{counts['failed']} failed"
     )
     parts += [f"FAILED {_describe(o.cell)} [{o.key}]: {o.message}" for o in report.failed]
-    parts += [
-        f"not available: {o.message}" for o in report.outcomes if o.status == "not_available"
-    ][:1]
     c = setup.eval.criteria
     parts.append(
         f"\nSR_grasp: COM >= {c.lift_height:g} m above rest with thumb + another finger touching, "
@@ -254,22 +243,16 @@ def write_status(path: Path, report: JobReport) -> None:
 
 
 def summarize_sweep(statuses: list[Mapping[str, Any]]) -> str:
-    """One line per status over all jobs of a sweep, then the failed and unavailable cells."""
+    """One line per status over all jobs of a sweep, then the failed cells."""
     cells = [c for s in statuses for c in s["cells"]]
-    counts = {
-        s: sum(c["status"] == s for c in cells)
-        for s in ("computed", "reused", "failed", "not_available")
-    }
+    counts = {s: sum(c["status"] == s for c in cells) for s in ("computed", "reused", "failed")}
     lines = [
         f"sweep: {len(cells)} cells: {counts['computed']} computed, {counts['reused']} reused, "
-        f"{counts['failed']} failed, {counts['not_available']} not available"
+        f"{counts['failed']} failed"
     ]
     for c in cells:
         if c["status"] == "failed":
             lines.append(
                 f"  FAILED {c['embodiment']} {c['method']} {c['split']} seed {c['seed']} [{c['key']}]: {c['message']}"
             )
-    pending = sorted({c["method"] for c in cells if c["status"] == "not_available"})
-    if pending:
-        lines.append(f"  not yet available (skipped): {', '.join(pending)}")
     return "\n".join(lines)

@@ -8,21 +8,24 @@ groups for the command line: ``method=kinematic`` runs the four kinematic retarg
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import entry_points, version
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from bench.config import expand_selection
-from bench.errors import BenchError, UnknownNameError
-from bench.eval.rollout import Controller
+from bench.errors import UnknownNameError
+from bench.eval.rollout import Controller, EvalConfig
 from bench.eval.task import Task
 from bench.human.pipeline import DataConfig, PreparedData
 from bench.policies import POLICIES
+from bench.results.schema import SCHEMA_VERSION
+from bench.results.store import code_commit, machine, now_utc
 from bench.retargeters import RETARGETERS, Retargeter, make_retargeter
 from bench.retargeters.kinematics import RobotKinematics
-from bench.scenes.table_top import Scene
+from bench.scenes.table_top import Scene, SceneConfig
 
 KINEMATIC_METHODS = ("position", "vector", "dexpilot", "geort")
 RL_METHODS = ("vividex_sp", "dexh2r")
@@ -33,22 +36,10 @@ METHOD_SETS: Mapping[str, tuple[str, ...]] = {
 }
 """Names that stand for several methods on the command line."""
 
-PENDING_METHODS: Mapping[str, str] = {
-    "dexh2r": "DexH2R's residual PPO policy arrives with the issue 'DexH2R: residual PPO "
-    "policy on retargeting primitives'",
-    "vividex_sp": "the ViViDex-SP state policy arrives with the issue 'ViViDex-SP: "
-    "per-trajectory state-policy RL baseline'",
-}
-"""Methods of the paper that the sweeps name but that are not implemented yet, and why."""
-
-
-class MethodNotAvailableError(BenchError, NotImplementedError):
-    """A method of the paper that this version of bench does not implement yet."""
-
 
 def known_methods() -> list[str]:
-    """Every method name a sweep may use: registered retargeters and policies, and pending ones."""
-    return sorted(set(RETARGETERS.names()) | set(POLICIES.names()) | set(PENDING_METHODS))
+    """Every method name a sweep may use: registered retargeters and policies."""
+    return sorted(set(RETARGETERS.names()) | set(POLICIES.names()))
 
 
 def resolve_methods(selection: str | Sequence[str]) -> tuple[str, ...]:
@@ -78,15 +69,7 @@ def method_origin(name: str) -> str:
     return f"bench {version('bench')}"
 
 
-def check_available(name: str) -> None:
-    """Raises MethodNotAvailableError for a pending method (the message says when it comes)."""
-    if name in PENDING_METHODS and name not in RETARGETERS and name not in POLICIES:
-        raise MethodNotAvailableError(
-            f"method '{name}' is not available yet: {PENDING_METHODS[name]}"
-        )
-
-
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MethodContext:
     """What a method may use to build itself for one embodiment.
 
@@ -96,7 +79,12 @@ class MethodContext:
         data_config: The data config; a method that trains on the augmented train split
             prepares it with ``prepare_data(embodiment, data_config)``.
         seed: The cell's seed.
-        budget: The budget settings (training sizes).
+        budget: The budget settings (``training.<method>``: training sizes).
+        scene_config, eval_config: The cell's scene and evaluation settings (a learned method
+            trains in the same scenes, with the same start noise and success criteria).
+        variant: The cell's variant (``default`` or an ablation).
+        results_dir: The results store a learned method writes its training record to
+            (None: not recorded).
     """
 
     kinematics: RobotKinematics
@@ -104,6 +92,26 @@ class MethodContext:
     data_config: DataConfig
     seed: int
     budget: Mapping[str, Any]
+    scene_config: SceneConfig = field(default_factory=SceneConfig)
+    eval_config: EvalConfig = field(default_factory=EvalConfig)
+    variant: str = "default"
+    results_dir: Path | None = None
+
+    def training_record(self, **values: Any) -> dict[str, Any]:
+        """A training record (:data:`bench.results.schema.TRAINING_COLUMNS`) of this cell's
+        method: ``values`` (run, train_s, iterations, converged_iteration, env_steps) plus
+        the cell's embodiment, variant, budget, seed and provenance."""
+        return {
+            "embodiment": self.kinematics.spec.name,
+            "variant": self.variant,
+            "budget": str(self.budget.get("name", "")),
+            "seed": self.seed,
+            "commit": code_commit(),
+            "machine": machine(),
+            "created": now_utc(),
+            "schema_version": SCHEMA_VERSION,
+            **values,
+        }
 
 
 class OpenLoopRetargeting:
@@ -139,9 +147,8 @@ def make_controller(name: str, params: Mapping[str, Any], context: MethodContext
     """The controller of method ``name`` built with ``params`` (its config without ``_target_``).
 
     Retargeters that learn from human data (``needs_training_data``) get the train split's
-    keypoints. Raises MethodNotAvailableError for a pending method.
+    keypoints.
     """
-    check_available(name)
     options = {k: v for k, v in params.items() if k != "_target_"}
     if name in POLICIES:
         return POLICIES.get(name)(context, **options)

@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import mujoco
 import numpy as np
 
 from bench.errors import DataFormatError, PluginError, SimulationUnstableError
@@ -82,6 +83,20 @@ def failed_episode(reason: str, end_step: int, message: str, wall_s: float = 0.0
     """An episode that failed before it could be scored (``reason`` of the schema's list)."""
     score = EpisodeScore(False, False, np.nan, np.nan, -1, reason, np.nan)
     return EpisodeResult(score, end_step, 0, message, wall_s)
+
+
+def perturbed_pose(
+    pose: np.ndarray, com: np.ndarray, config: EvalConfig, rng: np.random.Generator
+) -> np.ndarray:
+    """``pose`` (7,) shifted by uniform (dx, dy) and turned by a uniform yaw about the COM ``com``."""
+    dx, dy = rng.uniform(-config.object_xy_noise, config.object_xy_noise, 2)
+    yaw = rng.uniform(-config.object_yaw_noise, config.object_yaw_noise)
+    turn = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    quat = np.zeros(4)
+    mujoco.mju_mulQuat(quat, turn, pose[3:])
+    offset = np.zeros(3)
+    mujoco.mju_rotVecQuat(offset, pose[:3] - com, turn)
+    return np.concatenate([com + offset + [dx, dy, 0.0], quat])
 
 
 def run_episode(

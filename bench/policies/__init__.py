@@ -17,3 +17,6 @@ PolicyFactory = Callable[..., Any]
 POLICIES: Registry[PolicyFactory] = Registry("policy", "bench.policies")
 
 __all__ = ["POLICIES", "PolicyFactory"]
+
+from bench.policies import dexh2r as _dexh2r  # noqa: E402,F401
+from bench.policies import vividex_sp as _vividex_sp  # noqa: E402,F401

@@ -374,6 +374,10 @@ class Scene:
         """Object centre of mass (3,) and orientation, wxyz (4,), table frame."""
         return self.data.xipos[self._object_body].copy(), self.data.xquat[self._object_body].copy()
 
+    def object_rotation(self) -> np.ndarray:
+        """Object orientation as a row-major rotation matrix (9,), table frame."""
+        return self.data.xmat[self._object_body].copy()
+
     def object_keypoints(self) -> np.ndarray:
         """The six points at +-l along the object's x, y and z axes about its centre of mass, (6, 3)."""
         center = self.data.xipos[self._object_body]

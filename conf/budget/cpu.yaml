@@ -3,4 +3,31 @@
 name: cpu
 max_objects: null
 max_per_object: 3
-training: {}
+training:
+  # DexH2R: one residual policy per embodiment and seed, sized to train in about an hour on
+  # 2 cores (benchmarks/train_speed.py measures the env and PPO rates this is sized from).
+  dexh2r:
+    total_steps: 800000
+    n_envs: 2
+    n_steps: 512
+    batch_size: 256
+    n_epochs: 5
+    learning_rate: 1.0e-4
+    log_std_init: -2.0
+    checkpoint_every: 10
+    max_train_demos: null
+  # ViViDex-SP: one policy per trajectory, on a fixed subset of max_trajectories = 4
+  # demonstrations per cell (bench.policies.vividex_sp); one env and one torch thread, as a
+  # sweep runs two cells at a time on 2 cores. Measured on LEAP (one trajectory, budget cpu,
+  # a loaded 2-core machine): 77-94 env steps/s, so a trajectory trains in 3.6-4.5 min and a
+  # cell in 15-19 min; the 6 cells of one embodiment in +sweep=table_simulation (2 splits x
+  # 3 seeds, 2 at a time) in about 1 h.
+  vividex_sp:
+    total_steps: 20480
+    n_envs: 1
+    n_steps: 512
+    batch_size: 128
+    n_epochs: 5
+    learning_rate: 3.0e-4
+    torch_threads: 1
+    max_trajectories: 4

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from bench.errors import UnknownNameError
 from bench.eval import cells as cells_module
@@ -20,36 +21,27 @@ from bench.eval.cells import (
     select_demonstrations,
 )
 from bench.eval.job import run_job
-from bench.eval.methods import (
-    PENDING_METHODS,
-    MethodNotAvailableError,
-    known_methods,
-    resolve_methods,
-)
+from bench.eval.methods import known_methods, resolve_methods
 from bench.eval.rollout import EvalConfig
 from bench.eval.task import build_task, raise_for_scale
 from bench.human.augmentation import AugmentationConfig
 from bench.human.pipeline import prepare_data
 from bench.objects import rest_height
+from bench.paths import CONF_DIR
 from bench.results.store import ResultsStore, cell_key
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import make_scene
 
 from . import FAST_DATA, FAST_SCENE, TINY_GEORT
 
-SMOKE = BudgetConfig(name="smoke", max_objects=1, max_per_object=1)
+SMOKE_TRAINING = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "budget" / "smoke.yaml").training)
+SMOKE = BudgetConfig(name="smoke", max_objects=1, max_per_object=1, training=SMOKE_TRAINING)
 SETUP = Setup(data=FAST_DATA, scene=FAST_SCENE, budget=SMOKE, methods={"geort": TINY_GEORT})
 
 
 @pytest.mark.parametrize("method", known_methods())
-def test_every_known_method_runs_a_cell_or_says_it_is_not_available(method):
+def test_every_known_method_runs_a_cell(method):
     cell = Cell(embodiment="leap_ur5e", method=method, split="test_unseen", seed=0)
-    if method in PENDING_METHODS:
-        with pytest.raises(
-            MethodNotAvailableError, match=f"method '{method}' is not available yet"
-        ):
-            run_cell(cell, SETUP, "key", progress=False)
-        return
     [row] = run_cell(cell, SETUP, "key", progress=False)
     assert row["method"] == method and row["split"] == "test_unseen"
     assert row["failure"] in (
@@ -101,7 +93,7 @@ def test_cell_keys_ignore_other_methods_config_and_training_budget():
         data=FAST_DATA,
         scene=FAST_SCENE,
         budget=BudgetConfig(
-            name="smoke", max_objects=1, max_per_object=1, training={"dexh2r": {"steps": 5}}
+            name="smoke", max_objects=1, max_per_object=1, training={"dexh2r": {"total_steps": 5}}
         ),
         methods={"geort": {}},
     )
@@ -155,19 +147,19 @@ def test_perturbed_pose_is_identity_without_noise_and_bounded_with():
 def test_a_crashing_cell_is_recorded_and_the_job_goes_on(tmp_path, monkeypatch):
     real = cells_module.run_cell
 
-    def flaky(cell, setup, key, *, progress=True):
+    def flaky(cell, setup, key, *, progress=True, results_dir=None):
         if cell.method == "vector":
             raise RuntimeError("boom in vector")
-        return real(cell, setup, key, progress=progress)
+        return real(cell, setup, key, progress=progress, results_dir=results_dir)
 
     monkeypatch.setattr(job_module, "run_cell", flaky)
     store = ResultsStore(tmp_path)
     cells = [
         Cell(embodiment="leap_ur5e", method=m, split="test_unseen", seed=0)
-        for m in ("vector", "position", "dexh2r")
+        for m in ("vector", "position")
     ]
     report = run_job(cells, SETUP, store, progress=False)
-    assert [o.status for o in report.outcomes] == ["failed", "computed", "not_available"]
+    assert [o.status for o in report.outcomes] == ["failed", "computed"]
     assert report.outcomes[0].message == "RuntimeError: boom in vector"
     [failure] = store.failures()
     assert "RuntimeError: boom in vector" in failure["error"] and "Traceback" in failure["error"]
@@ -175,7 +167,7 @@ def test_a_crashing_cell_is_recorded_and_the_job_goes_on(tmp_path, monkeypatch):
     # a rerun retries the failed cell and reuses the finished one
     monkeypatch.setattr(job_module, "run_cell", real)
     again = run_job(cells, SETUP, store, progress=False)
-    assert [o.status for o in again.outcomes] == ["computed", "reused", "not_available"]
+    assert [o.status for o in again.outcomes] == ["computed", "reused"]
     assert store.failures() == []
 
 

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
@@ -17,6 +18,8 @@ from bench.eval.cells import BudgetConfig
 from bench.eval.methods import METHOD_SETS
 from bench.eval.rollout import EvalConfig
 from bench.paths import CONF_DIR
+from bench.policies.dexh2r import DexH2RTraining
+from bench.policies.vividex_sp import training_settings as vividex_training_settings
 
 from . import FAST_OVERRIDES
 
@@ -61,7 +64,7 @@ def test_main_job_prints_its_table_and_a_rerun_reuses_every_cell(tmp_path):
     first = run_bench(tmp_path, "method=[position,vector]")
     assert first.returncode == 0, first.stderr
     assert "embodiment  method    split        episodes  SR_grasp  SR_follow" in first.stdout
-    assert "cells: 4 computed, 0 reused from the store, 0 failed, 0 not available" in first.stdout
+    assert "cells: 4 computed, 0 reused from the store, 0 failed" in first.stdout
     assert len(table_lines(first.stdout)) == 4  # 2 methods x 2 test splits
     assert "episode/s" in first.stderr  # the progress bar
     assert (tmp_path / "run" / "summary.txt").read_text().strip() in first.stdout
@@ -89,13 +92,6 @@ def test_bad_names_exit_2_before_any_cell(tmp_path, override, message):
     assert cell_files(tmp_path) == []
 
 
-def test_pending_methods_are_reported_not_failed(tmp_path):
-    proc = run_bench(tmp_path, "method=rl", "split=test_unseen")
-    assert proc.returncode == 0, proc.stderr
-    assert "0 failed, 2 not available" in proc.stdout
-    assert "not available: method 'vividex_sp' is not available yet" in proc.stdout
-
-
 def test_joblib_multirun_and_its_summary(tmp_path):
     proc = run_bench(
         tmp_path,
@@ -107,9 +103,8 @@ def test_joblib_multirun_and_its_summary(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert "Joblib.Parallel(n_jobs=2" in proc.stdout
-    assert "sweep: 3 cells: 2 computed, 0 reused, 0 failed, 1 not available" in proc.stdout
-    assert "not yet available (skipped): dexh2r" in proc.stdout
-    assert len(cell_files(tmp_path)) == 2
+    assert "sweep: 3 cells: 3 computed, 0 reused, 0 failed" in proc.stdout
+    assert len(cell_files(tmp_path)) == 3
     job_dirs = sorted(p.parent.name for p in (tmp_path / "sweep").rglob("status.json"))
     assert len(job_dirs) == 3 and all(len(name) <= 120 for name in job_dirs)  # shortened
 
@@ -188,7 +183,11 @@ def test_config_files_match_the_dataclasses_and_the_sweeps_name_every_method():
     }
     assert set(budgets) == {"smoke", "cpu", "paper"}
     assert all(b.name == stem for stem, b in budgets.items())
-    assert budgets["cpu"] == BudgetConfig()
+    assert replace(budgets["cpu"], training={}) == BudgetConfig()  # the default budget
+    for budget in budgets.values():  # every RL method has valid training sizes in each
+        assert set(budget.training) == set(METHOD_SETS["rl"])
+        DexH2RTraining(**budget.training["dexh2r"])
+        vividex_training_settings(asdict(budget))
     sweep = OmegaConf.load(CONF_DIR / "sweep" / "table_simulation.yaml")
     assert sweep.hydra.sweeper.params.method.split(",") == list(
         METHOD_SETS["kinematic"] + METHOD_SETS["rl"]

@@ -1,0 +1,342 @@
+"""PPO training of a policy with checkpoints, resume and learning curves (stable-baselines3).
+
+A run lives in one folder: ``checkpoint.zip`` and ``checkpoint.json`` (written every
+``checkpoint_every`` iterations: the model, the observation normaliser's statistics, steps
+and accumulated wall time), ``curves.csv`` (one row per PPO iteration: env steps, episodes
+finished, their mean SR_grasp and SR_follow, unstable episodes and each reward term's mean
+episode sum) and, at the end, ``policy.zip``, ``normalizer.pkl``, ``curves.png`` and
+``summary.json``. A run interrupted after a checkpoint resumes from it.
+
+Environments run in parallel as ``SubprocVecEnv`` workers with the ``fork`` start method,
+the one that works inside Hydra's joblib (loky) workers (``research/harness.md``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import pickle
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import torch
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from tqdm import tqdm
+
+log = logging.getLogger(__name__)
+
+UNNORMALIZED_KEYS = ("object_index",)
+"""State entries the observation normaliser leaves as they are (indices, not measurements)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPOConfig:
+    """PPO settings (a budget's ``training.<method>`` entry).
+
+    Attributes:
+        total_steps: Environment steps to train for.
+        n_envs: Parallel environments (worker processes when > 1).
+        n_steps: Steps per environment per iteration (the paper's horizon length, 32);
+            the batch of an iteration is n_envs · n_steps (the paper's 32768).
+        batch_size: Minibatch size of the gradient steps.
+        n_epochs: Passes over each batch.
+        learning_rate, gamma, gae_lambda, clip_range, ent_coef: PPO's.
+        log_std_init: Initial log std of the Gaussian policy: small, so that the residual
+            starts near zero (with SB3's 0.01-gain action head, its mean does too).
+        net_arch: Hidden sizes of the actor and critic MLPs after the encoders.
+        checkpoint_every: Iterations between checkpoints.
+        torch_threads: Threads torch uses for the gradient steps.
+    """
+
+    total_steps: int = 1_000_000
+    n_envs: int = 2
+    n_steps: int = 512
+    batch_size: int = 256
+    n_epochs: int = 5
+    learning_rate: float = 1e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    log_std_init: float = -2.0
+    net_arch: tuple[int, ...] = (256, 128)
+    checkpoint_every: int = 10
+    torch_threads: int = 2
+
+
+@dataclass(frozen=True)
+class TrainingSummary:
+    """What a finished run reports (for table_time and the closing notes)."""
+
+    train_s: float
+    iterations: int
+    env_steps: int
+    converged_iteration: int
+    unstable_episodes: int
+    final_sr_grasp: float
+    final_sr_follow: float
+
+
+class ObservationNormalizer:
+    """x ↦ clip((x − μ)/√(σ² + ε), ±c) per state entry, with the training run's statistics."""
+
+    def __init__(self, stats: Mapping[str, tuple[np.ndarray, np.ndarray]], clip: float, eps: float):
+        self.stats = dict(stats)
+        self.clip = clip
+        self.eps = eps
+
+    @classmethod
+    def from_vec_normalize(cls, env: VecNormalize) -> ObservationNormalizer:
+        rms = env.obs_rms
+        return cls({k: (r.mean, r.var) for k, r in rms.items()}, env.clip_obs, env.epsilon)
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        out = {}
+        for key, value in observation.items():
+            if key in self.stats:
+                mean, var = self.stats[key]
+                value = np.clip((value - mean) / np.sqrt(var + self.eps), -self.clip, self.clip)
+            out[key] = np.asarray(value, np.float32)
+        return out
+
+
+class TrainedPolicy:
+    """A finished run's policy: deterministic actions for raw states."""
+
+    def __init__(self, model: PPO, normalizer: ObservationNormalizer):
+        self.model = model
+        self.normalize = normalizer
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        action, _ = self.model.predict(self.normalize(observation), deterministic=True)
+        return np.asarray(action, float)
+
+
+def load_policy(run_dir: Path) -> TrainedPolicy:
+    """The finished policy of ``run_dir`` (``policy.zip`` and ``normalizer.pkl``)."""
+    model = PPO.load(run_dir / "policy.zip", device="cpu")
+    with (run_dir / "normalizer.pkl").open("rb") as handle:
+        normalizer = pickle.load(handle)
+    return TrainedPolicy(model, normalizer)
+
+
+def is_finished(run_dir: Path) -> bool:
+    """The run has its final policy and summary."""
+    return all((run_dir / f).exists() for f in ("policy.zip", "normalizer.pkl", "summary.json"))
+
+
+def converged_iteration(curves: pd.DataFrame, fraction: float = 0.95, window: int = 5) -> int:
+    """First iteration whose rolling-mean SR_follow reaches ``fraction`` of the final one; −1 if it stays 0."""
+    if curves.empty:
+        return -1
+    smooth = curves["sr_follow"].fillna(0.0).rolling(window, min_periods=1).mean()
+    final = float(smooth.iloc[-1])
+    if final <= 0.0:
+        return -1
+    return int(curves["iteration"].iloc[int(np.argmax(smooth.to_numpy() >= fraction * final))])
+
+
+def plot_curves(curves: pd.DataFrame, path: Path, title: str) -> None:
+    """Success rates and reward terms over env steps, as a PNG."""
+    figure = Figure(figsize=(10, 4), layout="constrained")
+    FigureCanvasAgg(figure)
+    success, rewards = figure.subplots(1, 2)
+    steps = curves["env_steps"]
+    for column, label in (("sr_grasp", "SR_grasp"), ("sr_follow", "SR_follow")):
+        success.plot(steps, curves[column].rolling(5, min_periods=1).mean(), label=label)
+    success.set(xlabel="env steps", ylabel="training episodes (rolling mean of 5 iterations)")
+    success.set_ylim(-0.02, 1.02)
+    success.legend()
+    for column in [c for c in curves.columns if c.startswith("reward/")]:
+        rewards.plot(steps, curves[column], label=column.removeprefix("reward/"))
+    rewards.set(xlabel="env steps", ylabel="mean episode sum")
+    rewards.legend(fontsize="small")
+    figure.suptitle(title)
+    figure.savefig(path, dpi=100)
+
+
+class _Monitor(BaseCallback):
+    """Per-iteration curves, checkpoints and a progress bar."""
+
+    def __init__(
+        self, run_dir: Path, config: PPOConfig, elapsed: float, rows: list[dict], bar: tqdm
+    ):
+        super().__init__()
+        self.run_dir = run_dir
+        self.config = config
+        self.elapsed = elapsed
+        self.rows = rows
+        self.bar = bar
+        self.started = time.perf_counter()
+        self.episodes: list[dict[str, float]] = []
+
+    def wall_s(self) -> float:
+        return self.elapsed + time.perf_counter() - self.started
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            if "episode_metrics" in info:
+                self.episodes.append(info["episode_metrics"])
+        self.bar.update(self.training_env.num_envs)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        iteration = len(self.rows) + 1
+        row: dict[str, float] = {
+            "iteration": iteration,
+            "env_steps": int(self.num_timesteps),
+            "wall_s": round(self.wall_s(), 2),
+            "episodes": len(self.episodes),
+        }
+        if self.episodes:
+            frame = pd.DataFrame(self.episodes)
+            row.update({k: float(v) for k, v in frame.mean().items() if k != "unstable"})
+            row["unstable"] = int(frame["unstable"].sum())
+        self.rows.append(row)
+        self.episodes = []
+        self.bar.set_postfix(
+            follow=f"{row.get('sr_follow', float('nan')):.2f}",
+            grasp=f"{row.get('sr_grasp', float('nan')):.2f}",
+        )
+        _log_to_wandb(row)
+        if iteration % self.config.checkpoint_every == 0:
+            save_checkpoint(self.run_dir, self.model, self.rows, self.wall_s())
+
+
+def _log_to_wandb(row: Mapping[str, float]) -> None:
+    """Logs ``row`` to the active wandb run, if any (``logger=wandb``)."""
+    wandb = sys.modules.get("wandb")
+    if wandb is not None and getattr(wandb, "run", None) is not None:
+        wandb.log({f"train/{k}": v for k, v in row.items()})
+
+
+def save_checkpoint(run_dir: Path, model: PPO, rows: list[dict], wall_s: float) -> None:
+    """Model, normaliser statistics, curves and progress, each written atomically."""
+    env = model.get_env()
+    assert isinstance(env, VecNormalize)
+    model.save(run_dir / "checkpoint.tmp.zip")
+    env.save(str(run_dir / "checkpoint_vecnormalize.tmp.pkl"))
+    pd.DataFrame(rows).to_csv(run_dir / "curves.tmp.csv", index=False)
+    (run_dir / "checkpoint.tmp.json").write_text(
+        json.dumps({"env_steps": int(model.num_timesteps), "wall_s": wall_s, "rows": len(rows)})
+    )
+    for name in ("checkpoint.zip", "checkpoint_vecnormalize.pkl", "curves.csv", "checkpoint.json"):
+        stem, suffix = name.split(".", 1)
+        (run_dir / f"{stem}.tmp.{suffix}").replace(run_dir / name)
+
+
+def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> VecEnv:
+    """``n_envs`` environments seeded ``seed, seed+1, …``: in ``fork`` workers when more than one."""
+    fns = [partial(make_env, seed + i) for i in range(n_envs)]
+    if n_envs == 1:
+        return DummyVecEnv(fns)
+    return SubprocVecEnv(fns, start_method="fork")
+
+
+def train_ppo(
+    run_dir: Path,
+    make_env: Callable[[int], gym.Env],
+    config: PPOConfig,
+    *,
+    seed: int,
+    policy_kwargs: Mapping[str, Any],
+    title: str,
+    progress: bool = True,
+) -> TrainingSummary:
+    """Trains (or resumes) the run in ``run_dir``; writes the final policy, curves and summary.
+
+    Args:
+        run_dir: The run's folder (created).
+        make_env: ``seed -> env``; must be picklable for the worker processes.
+        config: PPO settings.
+        seed: Seeds PPO, torch and the environments.
+        policy_kwargs: Extra ``MultiInputPolicy`` arguments (the features extractor).
+        title: Title of the learning-curve figure.
+    """
+    run_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(config.torch_threads)
+    venv = make_vec_env(make_env, config.n_envs, seed)
+    keys = [k for k in venv.observation_space.spaces if k not in UNNORMALIZED_KEYS]
+    rows: list[dict] = []
+    elapsed = 0.0
+    if (run_dir / "checkpoint.json").exists():
+        progress_state = json.loads((run_dir / "checkpoint.json").read_text())
+        env = VecNormalize.load(str(run_dir / "checkpoint_vecnormalize.pkl"), venv)
+        model = PPO.load(run_dir / "checkpoint.zip", env=env, device="cpu")
+        rows = pd.read_csv(run_dir / "curves.csv").to_dict("records")[: progress_state["rows"]]
+        elapsed = float(progress_state["wall_s"])
+        log.info("resuming %s at %d env steps", run_dir, model.num_timesteps)
+    else:
+        env = VecNormalize(venv, norm_obs_keys=keys, gamma=config.gamma)
+        model = PPO(
+            "MultiInputPolicy",
+            env,
+            learning_rate=config.learning_rate,
+            n_steps=config.n_steps,
+            batch_size=config.batch_size,
+            n_epochs=config.n_epochs,
+            gamma=config.gamma,
+            gae_lambda=config.gae_lambda,
+            clip_range=config.clip_range,
+            ent_coef=config.ent_coef,
+            policy_kwargs={
+                **policy_kwargs,
+                "log_std_init": config.log_std_init,
+                "net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)},
+            },
+            seed=seed,
+            device="cpu",
+            verbose=0,
+        )
+    remaining = max(0, config.total_steps - model.num_timesteps)
+    bar = tqdm(
+        total=config.total_steps,
+        initial=model.num_timesteps,
+        desc=title,
+        unit="step",
+        file=sys.stderr,
+        disable=not progress,
+    )
+    monitor = _Monitor(run_dir, config, elapsed, rows, bar)
+    try:
+        if remaining:
+            model.learn(remaining, callback=monitor, reset_num_timesteps=False)
+    finally:
+        bar.close()
+    wall_s = monitor.wall_s()
+    env.close()
+    curves = pd.DataFrame(rows)
+    curves.to_csv(run_dir / "curves.csv", index=False)
+    plot_curves(curves, run_dir / "curves.png", title)
+    model.save(run_dir / "policy.zip")
+    with (run_dir / "normalizer.pkl").open("wb") as handle:
+        pickle.dump(ObservationNormalizer.from_vec_normalize(env), handle)
+    last = curves.tail(5)
+    summary = TrainingSummary(
+        train_s=wall_s,
+        iterations=len(rows),
+        env_steps=int(model.num_timesteps),
+        converged_iteration=converged_iteration(curves),
+        unstable_episodes=int(curves["unstable"].sum()) if "unstable" in curves else 0,
+        final_sr_grasp=float(last["sr_grasp"].mean()) if "sr_grasp" in last else float("nan"),
+        final_sr_follow=float(last["sr_follow"].mean()) if "sr_follow" in last else float("nan"),
+    )
+    (run_dir / "summary.json").write_text(json.dumps(asdict(summary), indent=2))
+    return summary
+
+
+def load_summary(run_dir: Path) -> TrainingSummary:
+    """The summary of a finished run."""
+    return TrainingSummary(**json.loads((run_dir / "summary.json").read_text()))

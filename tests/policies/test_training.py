@@ -1,0 +1,273 @@
+"""DexH2R training: a smoke run end to end, resume from a checkpoint, convergence, the normaliser.
+
+The smoke run trains in the session's throw-away cache (``BENCH_CACHE_DIR``, set by
+``tests/conftest.py`` to a pytest temporary folder, where the fast data is prepared once per
+session) and records into a temporary results store; nothing goes to ``results/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+from dataclasses import replace
+from functools import partial
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+from bench.config import dataclass_from_cfg
+from bench.eval.cells import BudgetConfig, Cell, Setup, run_cell
+from bench.paths import CONF_DIR, cache_dir
+from bench.policies import dexh2r as dexh2r_module
+from bench.policies.training import (
+    ObservationNormalizer,
+    PPOConfig,
+    converged_iteration,
+    is_finished,
+    load_summary,
+    train_ppo,
+)
+from bench.results.store import ResultsStore
+from tests.eval import FAST_DATA, FAST_SCENE
+
+RUN_FILES = (
+    "policy.zip",
+    "normalizer.pkl",
+    "curves.csv",
+    "curves.png",
+    "summary.json",
+    "checkpoint.zip",
+    "checkpoint.json",
+)
+
+
+def smoke_budget() -> BudgetConfig:
+    return dataclass_from_cfg(
+        BudgetConfig, OmegaConf.load(CONF_DIR / "budget" / "smoke.yaml"), "budget"
+    )
+
+
+def test_smoke_training_end_to_end(tmp_path, monkeypatch):
+    trainings = []
+    train = dexh2r_module.train_ppo
+    monkeypatch.setattr(
+        dexh2r_module, "train_ppo", lambda *a, **k: trainings.append(a[0]) or train(*a, **k)
+    )
+    budget = smoke_budget()
+    training = budget.training["dexh2r"]
+    assert (training["total_steps"], training["n_envs"], training["n_steps"]) == (256, 2, 64)
+    setup = Setup(
+        data=FAST_DATA,
+        scene=FAST_SCENE,
+        budget=budget,
+        methods={"dexh2r": {"augmented_data": False}},  # the fast data: no augmentation
+    )
+    results = tmp_path / "results"
+    cell = Cell(embodiment="leap_ur5e", method="dexh2r", split="test_seen", seed=0)
+    rows = run_cell(cell, setup, "key", progress=False, results_dir=results)
+    assert len(rows) == 2  # the smoke budget: 2 objects, 1 demonstration each
+    assert {r["method"] for r in rows} == {"dexh2r"}
+    assert len(trainings) == 1  # the second object's controller loads the trained run
+
+    records = ResultsStore(results).load_training()
+    assert len(records) == 1  # and records it once
+    record = records.iloc[0]
+    assert (record["method"], record["embodiment"], record["budget"]) == (
+        "dexh2r",
+        "leap_ur5e",
+        "smoke",
+    )
+    assert (record["env_steps"], record["iterations"]) == (256, 2)  # 256 / (2 envs · 64)
+    assert (results / "training" / f"{record['run']}.csv").is_file()
+    assert (results / "training" / f"{record['run']}.png").is_file()
+
+    run_dir = cache_dir() / "policies" / "dexh2r" / "leap_ur5e" / record["run"]
+    assert trainings == [run_dir]
+    assert run_dir.is_relative_to(Path(os.environ["BENCH_CACHE_DIR"]))
+    assert all((run_dir / name).is_file() for name in RUN_FILES)
+    summary = load_summary(run_dir)
+    assert (summary.env_steps, summary.iterations) == (256, 2)
+    assert summary.train_s == pytest.approx(record["train_s"])
+    curves = pd.read_csv(run_dir / "curves.csv")
+    assert curves["iteration"].tolist() == [1, 2]
+    assert curves["env_steps"].tolist() == [128, 256]
+    assert {"sr_grasp", "sr_follow", "reward/following", "reward/lift"} <= set(curves.columns)
+    config = json.loads((run_dir / "config.json").read_text())
+    assert config["method"]["augmented_data"] is False and config["seed"] == 0
+    with (run_dir / "normalizer.pkl").open("rb") as handle:
+        normalizer = pickle.load(handle)
+    assert isinstance(normalizer, ObservationNormalizer)
+    assert "object_index" not in normalizer.stats and "human_trajectory" in normalizer.stats
+
+
+class TinyEnv(gym.Env):
+    """Episodes of 8 steps on a Dict state with an index entry; reports episode metrics."""
+
+    def __init__(self, seed: int):
+        self.observation_space = gym.spaces.Dict(
+            {
+                "object_index": gym.spaces.Box(-np.inf, np.inf, (1,), np.float32),
+                "x": gym.spaces.Box(-np.inf, np.inf, (3,), np.float32),
+            }
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self._rng = np.random.default_rng(seed)
+        self._t = 0
+
+    def _observation(self):
+        return {
+            "object_index": np.array([3.0], np.float32),
+            "x": self._rng.normal(5.0, 2.0, 3).astype(np.float32),
+        }
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._t = 0
+        return self._observation(), {}
+
+    def step(self, action):
+        self._t += 1
+        reward = -float(np.square(action).sum())
+        done = self._t >= 8
+        info = {}
+        if done:
+            info["episode_metrics"] = {
+                "sr_grasp": 1.0,
+                "sr_follow": float(reward > -0.5),
+                "length": 8.0,
+                "unstable": 0.0,
+                "reward/tiny": reward,
+            }
+        return self._observation(), reward, False, done, info
+
+
+TINY = PPOConfig(
+    total_steps=128,
+    n_envs=1,
+    n_steps=32,
+    batch_size=32,
+    n_epochs=1,
+    checkpoint_every=1,
+    net_arch=(16,),
+    torch_threads=1,
+)
+
+
+def train_tiny(run_dir: Path, config: PPOConfig):
+    return train_ppo(
+        run_dir, partial(TinyEnv), config, seed=0, policy_kwargs={}, title="tiny", progress=False
+    )
+
+
+def test_a_run_writes_its_files_and_summary(tmp_path):
+    summary = train_tiny(tmp_path, TINY)
+    assert is_finished(tmp_path)
+    assert all((tmp_path / name).is_file() for name in RUN_FILES)
+    assert (summary.env_steps, summary.iterations, summary.unstable_episodes) == (128, 4, 0)
+    assert summary == load_summary(tmp_path)
+    curves = pd.read_csv(tmp_path / "curves.csv")
+    assert curves["iteration"].tolist() == [1, 2, 3, 4]
+    assert curves["env_steps"].tolist() == [32, 64, 96, 128]
+    assert curves["episodes"].tolist() == [4, 4, 4, 4]  # 32 steps / 8 per episode
+    assert curves["sr_grasp"].tolist() == [1.0] * 4
+    assert json.loads((tmp_path / "checkpoint.json").read_text())["env_steps"] == 128
+
+
+def test_an_interrupted_run_resumes_from_its_checkpoint(tmp_path):
+    first = train_tiny(tmp_path, TINY)
+    earlier = pd.read_csv(tmp_path / "curves.csv")
+    for name in ("policy.zip", "summary.json"):  # interrupted after the last checkpoint
+        (tmp_path / name).unlink()
+    assert not is_finished(tmp_path)
+    longer = replace(TINY, total_steps=192)
+    summary = train_tiny(tmp_path, longer)
+    assert summary.env_steps == 192
+    curves = pd.read_csv(tmp_path / "curves.csv")
+    assert summary.iterations == len(curves) == 6
+    pd.testing.assert_frame_equal(curves.head(4), earlier)  # the earlier rows, then the new
+    assert curves["iteration"].tolist() == [1, 2, 3, 4, 5, 6]
+    assert curves["env_steps"].tolist() == [32, 64, 96, 128, 160, 192]
+    assert summary.train_s >= first.train_s
+    assert is_finished(tmp_path)
+
+
+def test_a_finished_run_is_not_trained_further(tmp_path):
+    first = train_tiny(tmp_path, TINY)
+    again = train_tiny(tmp_path, TINY)  # from its last checkpoint, nothing left to do
+    assert (again.env_steps, again.iterations) == (first.env_steps, first.iterations)
+
+
+def test_the_saved_normaliser_is_vec_normalizes(tmp_path):
+    train_tiny(tmp_path, TINY)
+    with (tmp_path / "normalizer.pkl").open("rb") as handle:
+        normalizer = pickle.load(handle)
+    assert set(normalizer.stats) == {"x"}  # the index is left as it is
+    env = VecNormalize.load(
+        str(tmp_path / "checkpoint_vecnormalize.pkl"), DummyVecEnv([partial(TinyEnv, 0)])
+    )
+    observation = {"object_index": np.array([3.0], np.float32), "x": np.array([9.0, 5.0, -1.0])}
+    normalized = normalizer(observation)
+    expected = env.normalize_obs({k: v[None] for k, v in observation.items()})
+    np.testing.assert_allclose(normalized["x"], expected["x"][0], rtol=1e-6)
+    assert normalized["object_index"][0] == 3.0
+
+
+def curves(sr_follow) -> pd.DataFrame:
+    return pd.DataFrame({"iteration": np.arange(1, len(sr_follow) + 1), "sr_follow": sr_follow})
+
+
+@pytest.mark.parametrize(
+    ("sr_follow", "kwargs", "expected"),
+    [
+        # rolling means (window 5): 0, 0, 0, 0, 0, .2, .4, .6, .8, 1 → first ≥ 0.95·1 at 10
+        ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], {}, 10),
+        ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], {"fraction": 0.5}, 8),  # first ≥ 0.5: 0.6
+        ([0, 0, 0, 0, 0, 1, 1, 1, 1, 1], {"window": 1}, 6),
+        # window 2: 0, .25, .5, .5, .5, .75, 1, 1, 1 → final 1: first ≥ 0.95 at 7
+        ([0, 0.5, 0.5, 0.5, 0.5, 1, 1, 1, 1], {"window": 2}, 7),
+        # final rolling mean 0.5 (window 1): the first 0.5 at 2
+        ([0, 0.5, 0.2, 0.5], {"window": 1}, 2),
+        ([np.nan, 1.0, 1.0], {"window": 1}, 2),  # no episodes: 0
+        ([0.0, 0.0, 0.0], {}, -1),
+        ([np.nan, np.nan], {}, -1),
+        ([], {}, -1),
+    ],
+)
+def test_converged_iteration(sr_follow, kwargs, expected):
+    assert converged_iteration(curves(np.array(sr_follow, float)), **kwargs) == expected
+
+
+def test_converged_iteration_reports_the_iteration_column():
+    frame = pd.DataFrame({"iteration": [11, 12, 13], "sr_follow": [0.0, 1.0, 1.0]})
+    assert converged_iteration(frame, window=1) == 12
+
+
+def test_normaliser_standardises_and_clips_every_entry_but_the_index():
+    stats = {
+        "x": (np.array([1.0, 2.0, -1.0]), np.array([4.0, 1.0, 0.25])),
+    }
+    normalizer = ObservationNormalizer(stats, clip=5.0, eps=0.0)
+    observation = {
+        "object_index": np.array([7.0]),
+        "x": np.array([5.0, 3.0, 9.0]),
+    }
+    out = normalizer(observation)
+    # (5 − 1)/√4 = 2, (3 − 2)/√1 = 1, (9 + 1)/√0.25 = 20 → clipped to 5
+    np.testing.assert_array_equal(out["x"], np.array([2.0, 1.0, 5.0], np.float32))
+    np.testing.assert_array_equal(out["object_index"], np.array([7.0], np.float32))
+    assert {k: v.dtype for k, v in out.items()} == dict.fromkeys(observation, np.float32)
+
+
+def test_normaliser_adds_epsilon_to_the_variance():
+    normalizer = ObservationNormalizer({"x": (np.zeros(2), np.array([0.0, 3.0]))}, 10.0, 1e-2)
+    out = normalizer({"x": np.array([0.5, -3.0])})
+    # 0.5/√0.01 = 5, −3/√3.01
+    np.testing.assert_allclose(out["x"], [5.0, -3.0 / np.sqrt(3.01)], rtol=1e-6)
+    out = normalizer({"x": np.array([-1.0, 0.0])})
+    np.testing.assert_array_equal(out["x"], np.array([-10.0, 0.0], np.float32))  # −1/0.1 = −10
