@@ -75,11 +75,8 @@ def main() -> None:
 
     # single env, recording the servo targets of every step for the raw-physics replay
     env = make_env(0)
+    env.warm_up()  # every task's scene and reference rollout, outside the timed loops
     env.reset()
-    for _ in range(200):  # warm up: reference rollouts of the sampled tasks, scene builds
-        _, _, terminated, truncated, _ = env.step(np.zeros(env.action_space.shape))
-        if terminated or truncated:
-            env.reset()
     replay: list[tuple[str, np.ndarray, np.ndarray]] = []
     zero = np.zeros(env.action_space.shape)
     start = time.perf_counter()
@@ -107,6 +104,7 @@ def main() -> None:
     raw = len(replay) / elapsed
 
     venv = make_vec_env(make_env, 2, 0)
+    venv.env_method("warm_up")
     venv.reset()
     actions = np.zeros((2, *env.action_space.shape))
     for _ in range(100):

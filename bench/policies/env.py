@@ -87,6 +87,20 @@ class ResidualEnv(gym.Env):
             self._scenes[name] = make_scene(self.embodiment, name, config=self.scene_config)
         return self._scenes[name]
 
+    def warm_up(self) -> None:
+        """Builds every task's scene and reference fingertips now (otherwise each is built at
+        the first reset that samples its task): steady-state timing and no stalls later."""
+        for index, task in enumerate(self.tasks):
+            self._reference(index, task)
+
+    def _reference(self, index: int, task: Task) -> np.ndarray:
+        """The task's reference fingertips (computed once, from the unperturbed start)."""
+        if index not in self._reference_tips:
+            switch = task.demo.lift_frame - self.config.switching_step
+            scene = self._scene(task.demo.object_name)
+            self._reference_tips[index] = reference_fingertips(task, scene, switch + 1)
+        return self._reference_tips[index]
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -96,9 +110,7 @@ class ResidualEnv(gym.Env):
         index = int(self._rng.integers(len(self.tasks)))
         task = self.tasks[index]
         scene = self._scene(task.demo.object_name)
-        if index not in self._reference_tips:  # once per task, from the unperturbed start
-            switch = task.demo.lift_frame - self.config.switching_step
-            self._reference_tips[index] = reference_fingertips(task, scene, switch + 1)
+        reference = self._reference(index, task)
         scene.reset(
             perturbed_pose(task.object_pose, task.target_com[0], self.eval_config, self._rng)
         )
@@ -107,7 +119,7 @@ class ResidualEnv(gym.Env):
             scene,
             self.config,
             self.catalog.index(scene.object_name),
-            self._reference_tips[index],
+            reference,
         )
         self._trace: dict[str, list[np.ndarray]] = {"com": [], "quat": [], "contacts": []}
         self._returns: dict[str, float] = {}

@@ -5,11 +5,12 @@ max_objects: null
 max_per_object: 3
 training:
   # DexH2R: one residual policy per embodiment and seed, sized to train in about an hour on
-  # 2 cores (benchmarks/train_speed.py measures the env and PPO rates this is sized from).
+  # 2 cores. 4 fork workers, not 2: the workers' step times vary with contact, so 2 lockstep
+  # workers idle a quarter of the time (benchmarks/train_speed.py measures single, 2 and 4).
   dexh2r:
-    total_steps: 800000
-    n_envs: 2
-    n_steps: 512
+    total_steps: 400000
+    n_envs: 4
+    n_steps: 256
     batch_size: 256
     n_epochs: 5
     learning_rate: 1.0e-4
