@@ -6,8 +6,12 @@ Position primitives), all with zero residual actions except the PPO row:
 - raw physics: ``mj_step`` × substeps on the scene's model, with the servo targets of the
   environment's steps replayed (no observation, reward or bookkeeping);
 - single env: ``ResidualEnv.step`` in this process (DummyVecEnv of 1);
-- vectorised: ``SubprocVecEnv`` of 2 ``fork`` workers (both cores);
-- PPO: ``train_ppo`` at the cpu budget's settings, env steps per second of wall time.
+- vectorised: ``SubprocVecEnv`` of 2 and of 4 ``fork`` workers on the 2 cores (lockstep
+  workers wait for the slowest step, whose cost varies with contact; 4 keep both cores busy);
+- PPO: ``train_ppo`` at the cpu budget's settings, env steps per second of wall time from the
+  start (scene builds and each task's first reference rollout included).
+
+Every env is warmed up first (:meth:`ResidualEnv.warm_up`: scenes and reference rollouts).
 
 Targets (issue "DexH2R"): vectorised ≥ 1.8× single; env overhead ≤ 15 % over raw physics
 (single env steps/s ≥ 0.85 × raw). Usage::
@@ -27,11 +31,14 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from omegaconf import OmegaConf
 
 warnings.filterwarnings("ignore", message=".*DISPLAY.*")
 
+from bench.config import dataclass_from_cfg  # noqa: E402
 from bench.eval.rollout import EvalConfig  # noqa: E402
 from bench.human.pipeline import DataConfig, prepare_data  # noqa: E402
+from bench.paths import CONF_DIR  # noqa: E402
 from bench.policies.dexh2r import (  # noqa: E402
     CATALOG,
     DexH2RConfig,
@@ -103,19 +110,26 @@ def main() -> None:
         elapsed += time.perf_counter() - tick
     raw = len(replay) / elapsed
 
-    venv = make_vec_env(make_env, 2, 0)
-    venv.env_method("warm_up")
-    venv.reset()
-    actions = np.zeros((2, *env.action_space.shape))
-    for _ in range(100):
-        venv.step(actions)
-    start = time.perf_counter()
-    for _ in range(args.steps // 2):
-        venv.step(actions)
-    vectorised = 2 * (args.steps // 2) / (time.perf_counter() - start)
-    venv.close()
+    vectorised = {}
+    for workers in (2, 4):
+        venv = make_vec_env(make_env, workers, 0)
+        venv.env_method("warm_up")
+        venv.reset()
+        actions = np.zeros((workers, *env.action_space.shape))
+        for _ in range(20):
+            venv.step(actions)
+        start = time.perf_counter()
+        for _ in range(args.steps // workers):
+            venv.step(actions)
+        vectorised[workers] = workers * (args.steps // workers) / (time.perf_counter() - start)
+        venv.close()
 
-    training = replace(DexH2RTraining(), total_steps=args.ppo_steps, checkpoint_every=10**6)
+    cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
+    training = replace(
+        dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r"),
+        total_steps=args.ppo_steps,
+        checkpoint_every=10**6,
+    )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
         train_ppo(
@@ -135,15 +149,16 @@ def main() -> None:
         ppo = args.ppo_steps / (time.perf_counter() - start)
 
     print(f"\n{args.embodiment}, {len(tasks)} tasks, {len(CATALOG)} catalog objects")
-    print(f"{'measure':<38}{'steps/s':>10}{'ratio':>10}  baseline")
+    print(f"{'measure':<48}{'steps/s':>10}{'ratio':>10}  baseline")
     rows = [
         ("raw physics (mj_step x substeps)", raw, raw, "raw"),
         ("single env (ResidualEnv.step)", single, raw, "raw; target >= 0.85"),
-        ("vectorised, 2 fork workers", vectorised, single, "single; target >= 1.8"),
-        ("PPO end to end (cpu budget settings)", ppo, single, "single"),
+        ("vectorised, 2 fork workers", vectorised[2], single, "single; target >= 1.8"),
+        ("vectorised, 4 fork workers", vectorised[4], single, "single; target >= 1.8"),
+        ("PPO end to end, startup included (cpu budget)", ppo, single, "single"),
     ]
     for label, value, base, note in rows:
-        print(f"{label:<38}{value:>10.0f}{value / base:>10.2f}  {note}")
+        print(f"{label:<48}{value:>10.0f}{value / base:>10.2f}  {note}")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ the sum of each reward term, for the learning curves.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -25,6 +26,8 @@ from bench.eval.rollout import EvalConfig, perturbed_pose
 from bench.eval.task import Task
 from bench.policies.residual import ResidualConfig, ResidualEpisode, reference_fingertips
 from bench.scenes.table_top import Scene, SceneConfig, make_scene
+
+log = logging.getLogger(__name__)
 
 
 def observation_space(example: dict[str, np.ndarray]) -> gym.spaces.Dict:
@@ -73,7 +76,7 @@ class ResidualEnv(gym.Env):
         self.criteria: SuccessCriteria = eval_config.criteria
         self._rng = np.random.default_rng(seed)
         self._scenes: dict[str, Scene] = {}
-        self._reference_tips: dict[int, np.ndarray] = {}
+        self._reference_tips: dict[int, np.ndarray | None] = {}
         first = self.tasks[0]
         scene = self._scene(first.demo.object_name)
         episode = ResidualEpisode(first, scene, config, self.catalog.index(scene.object_name))
@@ -93,12 +96,19 @@ class ResidualEnv(gym.Env):
         for index, task in enumerate(self.tasks):
             self._reference(index, task)
 
-    def _reference(self, index: int, task: Task) -> np.ndarray:
-        """The task's reference fingertips (computed once, from the unperturbed start)."""
+    def _reference(self, index: int, task: Task) -> np.ndarray | None:
+        """The task's reference fingertips (computed once, from the unperturbed start); None
+        when the primitive replayed alone goes unstable (that task has no fingertip reset)."""
         if index not in self._reference_tips:
             switch = task.demo.lift_frame - self.config.switching_step
             scene = self._scene(task.demo.object_name)
-            self._reference_tips[index] = reference_fingertips(task, scene, switch + 1)
+            try:
+                self._reference_tips[index] = reference_fingertips(task, scene, switch + 1)
+            except SimulationUnstableError as exc:
+                log.warning(
+                    "%s: no fingertip reset for %s: %s", self.embodiment, task.demo.demo_id, exc
+                )
+                self._reference_tips[index] = None
         return self._reference_tips[index]
 
     def reset(

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from bench.embodiments import EMBODIMENTS
+from bench.errors import SimulationUnstableError
 from bench.eval.rollout import EvalConfig, run_episode
 from bench.human.pipeline import prepare_data
+from bench.policies import env as env_module
 from bench.policies.dexh2r import CATALOG, ResidualPolicyController, training_tasks
 from bench.policies.env import ResidualEnv
 from bench.policies.residual import ResidualConfig, ResidualEpisode
@@ -119,6 +121,22 @@ def test_zero_residual_env_with_resets_matches_the_primitive_until_it_resets(lea
     np.testing.assert_array_equal(np.array(record["targets"]), primitive_targets(task, steps))
     replay = replay_primitive(task, scene.initial_object_pose, steps)
     np.testing.assert_array_equal(np.array(record["com"]), replay["com"])
+
+
+def test_an_unstable_reference_replay_drops_only_the_fingertip_reset(leap, monkeypatch, caplog):
+    task, _ = leap
+
+    def unstable(*args):
+        raise SimulationUnstableError("Simulation unstable at t=0.600 s: robot joint speed")
+
+    monkeypatch.setattr(env_module, "reference_fingertips", unstable)
+    env = ResidualEnv("leap_ur5e", [task], CATALOG, ResidualConfig(), FAST_SCENE, EvalConfig())
+    env.warm_up()
+    env.reset(seed=0)
+    assert env._episode.reference_tips is None
+    assert f"no fingertip reset for {task.demo.demo_id}: Simulation unstable" in caplog.text
+    _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    assert info["reset"] != "fingertips"
 
 
 class ZeroPolicy:
