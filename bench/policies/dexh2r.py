@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import pickle
 import shutil
 from collections import Counter
 from dataclasses import asdict, dataclass, field, replace
@@ -31,7 +32,7 @@ from bench.human.pipeline import prepare_data
 from bench.objects import OBJECTS, center_of_mass_offset, surface_points
 from bench.paths import cache_dir, file_lock
 from bench.policies import POLICIES
-from bench.policies.env import ResidualEnv
+from bench.policies.env import ResidualEnv, reference_table
 from bench.policies.networks import DexH2RExtractor
 from bench.policies.observations import FUTURE_FRAMES
 from bench.policies.residual import ResidualConfig, ResidualEpisode
@@ -157,8 +158,11 @@ def _make_env(
     config: ResidualConfig,
     scene_config: SceneConfig,
     eval_config: EvalConfig,
+    reference_tips: list[np.ndarray | None] | None = None,
 ) -> ResidualEnv:
-    return ResidualEnv(embodiment, tasks, CATALOG, config, scene_config, eval_config, seed)
+    return ResidualEnv(
+        embodiment, tasks, CATALOG, config, scene_config, eval_config, seed, reference_tips
+    )
 
 
 class ResidualPolicyController:
@@ -238,6 +242,7 @@ def train_dexh2r(
                 config=residual,
                 scene_config=scene_config,
                 eval_config=eval_config,
+                reference_tips=_cached_references(run_dir, tasks, scenes, residual, progress),
             )
             scale = next(iter(scenes.values())).object_scale
             train_ppo(
@@ -253,6 +258,25 @@ def train_dexh2r(
                 progress=progress,
             )
     return run_dir, load_summary(run_dir)
+
+
+def _cached_references(
+    run_dir: Path,
+    tasks: list[Task],
+    scenes: dict[str, Scene],
+    config: ResidualConfig,
+    progress: bool,
+) -> list[np.ndarray | None]:
+    """The tasks' reference fingertips, computed once per run (kept for a resumed training)."""
+    path = run_dir / "references.pkl"
+    if path.is_file():
+        with path.open("rb") as handle:
+            return pickle.load(handle)
+    table = reference_table(tasks, scenes, config.switching_step, progress=progress)
+    with path.with_suffix(".tmp").open("wb") as handle:
+        pickle.dump(table, handle)
+    path.with_suffix(".tmp").replace(path)
+    return table
 
 
 def publish_training(

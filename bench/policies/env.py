@@ -14,11 +14,13 @@ the sum of each reward term, for the learning curves.
 from __future__ import annotations
 
 import logging
+import multiprocessing
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+from tqdm import tqdm
 
 from bench.errors import SimulationUnstableError
 from bench.eval.metrics import EpisodeTrace, SuccessCriteria, score_episode
@@ -51,6 +53,8 @@ class ResidualEnv(gym.Env):
         scene_config: Scene settings (as the evaluation's).
         eval_config: Start-pose noise and success criteria (as the evaluation's).
         seed: Seeds the task sampling and start noise.
+        reference_tips: Each task's reference fingertips (:func:`reference_table`), shared by
+            the workers of a vectorised env; None: each env computes them at first use.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -64,6 +68,7 @@ class ResidualEnv(gym.Env):
         scene_config: SceneConfig,
         eval_config: EvalConfig,
         seed: int = 0,
+        reference_tips: Sequence[np.ndarray | None] | None = None,
     ):
         if not tasks:
             raise ValueError(f"{embodiment}: no training tasks")
@@ -76,7 +81,9 @@ class ResidualEnv(gym.Env):
         self.criteria: SuccessCriteria = eval_config.criteria
         self._rng = np.random.default_rng(seed)
         self._scenes: dict[str, Scene] = {}
-        self._reference_tips: dict[int, np.ndarray | None] = {}
+        self._reference_tips: dict[int, np.ndarray | None] = (
+            {} if reference_tips is None else dict(enumerate(reference_tips))
+        )
         first = self.tasks[0]
         scene = self._scene(first.demo.object_name)
         episode = ResidualEpisode(first, scene, config, self.catalog.index(scene.object_name))
@@ -97,18 +104,9 @@ class ResidualEnv(gym.Env):
             self._reference(index, task)
 
     def _reference(self, index: int, task: Task) -> np.ndarray | None:
-        """The task's reference fingertips (computed once, from the unperturbed start); None
-        when the primitive replayed alone goes unstable (that task has no fingertip reset)."""
         if index not in self._reference_tips:
-            switch = task.demo.lift_frame - self.config.switching_step
             scene = self._scene(task.demo.object_name)
-            try:
-                self._reference_tips[index] = reference_fingertips(task, scene, switch + 1)
-            except SimulationUnstableError as exc:
-                log.warning(
-                    "%s: no fingertip reset for %s: %s", self.embodiment, task.demo.demo_id, exc
-                )
-                self._reference_tips[index] = None
+            self._reference_tips[index] = task_reference(task, scene, self.config.switching_step)
         return self._reference_tips[index]
 
     def reset(
@@ -190,3 +188,52 @@ class ResidualEnv(gym.Env):
         }
         metrics.update({f"reward/{k}": v for k, v in self._returns.items()})
         return metrics
+
+
+def task_reference(task: Task, scene: Scene, switching_step: int) -> np.ndarray | None:
+    """The task's reference fingertips up to t₀ (:func:`reference_fingertips`, from the
+    unperturbed start); None when the primitive replayed alone goes unstable (that task then
+    has no fingertip reset)."""
+    try:
+        return reference_fingertips(task, scene, task.demo.lift_frame - switching_step + 1)
+    except SimulationUnstableError as exc:
+        log.warning("no fingertip reset for %s: %s", task.demo.demo_id, exc)
+        return None
+
+
+_SHARED: tuple[Sequence[Task], dict[str, Scene], int] | None = None
+"""What :func:`reference_table` hands its fork workers (inherited, not pickled)."""
+
+
+def _references_of(indices: Sequence[int]) -> list[np.ndarray | None]:
+    assert _SHARED is not None
+    tasks, scenes, switching_step = _SHARED
+    return [
+        task_reference(tasks[i], scenes[tasks[i].demo.object_name], switching_step) for i in indices
+    ]
+
+
+def reference_table(
+    tasks: Sequence[Task],
+    scenes: dict[str, Scene],
+    switching_step: int,
+    *,
+    processes: int = 2,
+    progress: bool = True,
+) -> list[np.ndarray | None]:
+    """Every task's reference fingertips (:func:`task_reference`), computed once for all the
+    workers of a vectorised env, in ``processes`` fork workers, with a progress bar."""
+    global _SHARED
+    chunks = [range(i, min(i + 16, len(tasks))) for i in range(0, len(tasks), 16)]
+    table: list[np.ndarray | None] = []
+    _SHARED = (tasks, scenes, switching_step)
+    bar = tqdm(total=len(tasks), desc="reference rollouts", unit="task", disable=not progress)
+    try:
+        with multiprocessing.get_context("fork").Pool(processes) as pool:
+            for references in pool.imap(_references_of, chunks):
+                table.extend(references)
+                bar.update(len(references))
+    finally:
+        _SHARED = None
+        bar.close()
+    return table

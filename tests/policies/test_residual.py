@@ -14,7 +14,7 @@ from bench.eval.rollout import EvalConfig, run_episode
 from bench.human.pipeline import prepare_data
 from bench.policies import env as env_module
 from bench.policies.dexh2r import CATALOG, ResidualPolicyController, training_tasks
-from bench.policies.env import ResidualEnv
+from bench.policies.env import ResidualEnv, reference_table
 from bench.policies.residual import ResidualConfig, ResidualEpisode
 from bench.policies.rewards import RewardConfig
 from bench.scenes.table_top import Scene, make_scene
@@ -137,6 +137,16 @@ def test_an_unstable_reference_replay_drops_only_the_fingertip_reset(leap, monke
     assert f"no fingertip reset for {task.demo.demo_id}: Simulation unstable" in caplog.text
     _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
     assert info["reset"] != "fingertips"
+
+
+def test_the_shared_reference_table_is_what_each_env_computes_itself(leap):
+    task, scene = leap
+    table = reference_table([task, task], {task.demo.object_name: scene}, 15, progress=False)
+    env = ResidualEnv("leap_ur5e", [task], CATALOG, ResidualConfig(), FAST_SCENE, EvalConfig())
+    env.warm_up()
+    np.testing.assert_array_equal(table[0], env._reference_tips[0])
+    np.testing.assert_array_equal(table[1], table[0])
+    assert len(table[0]) == task.demo.lift_frame - 15 + 1  # up to and including t₀
 
 
 class ZeroPolicy:
