@@ -6,7 +6,8 @@ episode", but not the length units of its distances. This script rolls out ``Res
 with a zero residual (the Position primitive alone, as a freshly initialised policy acts) on
 train demonstrations and prints, per exponential term, the median of Σ‖d‖² over the steps of
 its stage (following: from the lift frame on), the median decay·exponent γ·Σ‖d/u‖² under the configured unit u (the paper's band:
-1 to 2), and the share of episodes that each reset ends. Usage::
+1 to 2), and, from episodes run without resets, the share of episodes that would cross each
+reset threshold and the median of the episodes' maxima (the threshold half of them cross). Usage::
 
     python benchmarks/reward_scales.py [--embodiment leap_ur5e] [--episodes 40]
 """
@@ -15,7 +16,8 @@ from __future__ import annotations
 
 import argparse
 import warnings
-from collections import Counter, defaultdict
+from collections import defaultdict
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,6 +28,14 @@ from bench.human.pipeline import DataConfig, prepare_data  # noqa: E402
 from bench.policies.dexh2r import DexH2RConfig, _make_env, training_tasks  # noqa: E402
 from bench.policies.rewards import sum_of_squares  # noqa: E402
 from bench.scenes.table_top import SceneConfig, make_scene  # noqa: E402
+
+RESETS = ("fingertips", "reaching", "following")
+"""The resets a zero residual can cross (the smoothness reset needs a changing residual)."""
+
+
+def mean_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean over rows of ‖a_k − b_k‖."""
+    return float(np.linalg.norm(a - b, axis=1).mean())
 
 
 def main() -> None:
@@ -44,19 +54,21 @@ def main() -> None:
     tasks, excluded = training_tasks(demos, scenes)
     residual = DexH2RConfig().residual()
     reward = residual.reward
-    env = _make_env(
+    unbounded = {n: replace(getattr(reward, n), threshold=None) for n in RESETS}
+    env = _make_env(  # no resets: each episode runs to its end, so its maxima are uncensored
         0,
         embodiment=args.embodiment,
         tasks=tasks,
-        config=residual,
+        config=replace(residual, reward=replace(reward, **unbounded)),
         scene_config=scene_config,
         eval_config=EvalConfig(),
     )
     sums: dict[str, list[float]] = defaultdict(list)
-    resets: Counter[str] = Counter()
+    maxima: dict[str, list[float]] = defaultdict(list)
     zero = np.zeros(env.action_space.shape)
     env.reset(seed=0)
     for _ in range(args.episodes):
+        worst = dict.fromkeys(RESETS, -np.inf)
         done = False
         while not done:
             _, _, terminated, truncated, info = env.step(zero)
@@ -67,27 +79,44 @@ def main() -> None:
             if s.step <= s.switch:
                 sums["fingertips"].append(sum_of_squares(s.tips, s.tip_targets))
                 sums["fingerdips"].append(sum_of_squares(s.dips, s.dip_targets))
+                if s.reference_tips is not None:
+                    excess = mean_distance(s.tips, s.tip_targets) - mean_distance(
+                        s.reference_tips, s.tip_targets
+                    )
+                    worst["fingertips"] = max(worst["fingertips"], excess)
             else:
                 sums["reaching"].append(sum_of_squares(s.tips, s.com[None, :]))
             if s.step >= s.lift_step:  # the object is meant to move
-                sums["following"].append(sum_of_squares(s.object_keypoints, s.target_keypoints))
-        resets[info["reset"] or "none (end of episode)"] += 1
+                following = sum_of_squares(s.object_keypoints, s.target_keypoints)
+                sums["following"].append(following)
+                gap = mean_distance(s.tips, s.com[None, :]) - s.object_radius
+                worst["reaching"] = max(worst["reaching"], gap)
+                worst["following"] = max(worst["following"], reward.following.exponent(following))
+        for name, value in worst.items():
+            maxima[name].append(value)
         env.reset()
 
     print(
         f"\n{args.embodiment}: {args.episodes} zero-residual episodes over {len(tasks)} train "
         f"tasks ({sum(excluded.values())} excluded), collision={args.collision}"
     )
-    print(f"{'term':<12}{'median Σd² (m²)':>17}{'unit u (m)':>12}{'median γΣ(d/u)²':>18}  band")
+    print(f"{'term':<12}{'median Σd² (m²)':>17}{'unit u (m)':>12}{'median γΣ(d/u)²':>18}")
     for name, values in sums.items():
         term = getattr(reward, name)
         median = float(np.median(values))
-        scaled = term.decay * term.exponent(median)
-        band = "u is the reset distance" if name == "following" else "1 to 2"
-        print(f"{name:<12}{median:>17.4f}{term.unit:>12.3f}{scaled:>18.2f}  {band}")
-    print("\nepisode ends (the paper: about half reset in the first episode)")
-    for reason, count in resets.most_common():
-        print(f"  {reason:<24}{count / args.episodes:>6.0%}")
+        print(
+            f"{name:<12}{median:>17.4f}{term.unit:>12.3f}{term.decay * term.exponent(median):>18.2f}"
+        )
+    print("(the paper: each exponential between e^-2 and e^-1 in the first episode)")
+    print(f"\n{'reset':<12}{'threshold':>10}{'episodes crossing':>19}{'median episode max':>20}")
+    crossed = np.zeros(args.episodes, bool)
+    for name in RESETS:
+        threshold = getattr(reward, name).threshold
+        values = np.array(maxima[name])
+        over = values > threshold
+        crossed |= over
+        print(f"{name:<12}{threshold:>10.3g}{over.mean():>19.0%}{np.median(values):>20.3g}")
+    print(f"{'any':<12}{'':>10}{crossed.mean():>19.0%}   (the paper: about half)")
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ from bench.eval.rollout import (
 from bench.eval.task import build_task
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, prepare_data
+from bench.policies import POLICIES
 from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import code_commit, machine, now_utc
 from bench.retargeters.kinematics import RobotKinematics
@@ -181,6 +182,10 @@ def run_cell(
     """
     prepared = prepare_data(cell.embodiment, replace(setup.data, augment=False))
     demos = select_demonstrations(prepared.split(cell.split), setup.budget)
+    if cell.method in POLICIES:  # a learned method may evaluate a subset of its own
+        subset = getattr(POLICIES.get(cell.method), "select_demonstrations", None)
+        if subset is not None:
+            demos = subset(demos, asdict(setup.budget))
     rows: list[dict[str, Any]] = []
     bar = tqdm(
         total=len(demos),

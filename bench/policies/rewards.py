@@ -17,9 +17,13 @@ distances; it sets each decay "so the exponential term is between e^−2 and e^�
 episode" and each reset threshold so "about half of the environments terminate in the first
 episode". The default hand and reaching units put the median decay·exponent of zero-residual
 (Position-only) LEAP episodes, a fresh policy's first episodes, inside that band
-(``python benchmarks/reward_scales.py`` prints it). The following unit is the reset distance
-instead (the exponent's threshold 1.0: Σ_i ‖ô^i − o^i‖² > u²), as the paper's threshold reads
-on it. ``dense`` false (the no-dense-reward ablation) keeps only the following and lift
+(``python benchmarks/reward_scales.py`` prints it). The paper's reset thresholds (fingertip
+0.1, reaching 0.07, following 1.0) are in its unknown units; the reaching and following
+thresholds here follow its rule instead: each is the median over zero-residual LEAP episodes,
+run without resets, of the episode's largest value, so about half of them cross it (the same
+script; with the paper's 0.07 and 1.0, 85 % and 100 % of episodes reset, nearly all at the
+lift frame, before a grasp can happen). The fingertip threshold keeps the paper's 0.1 m: it is
+measured against the primitive replayed alone, which a zero residual reproduces. ``dense`` false (the no-dense-reward ablation) keeps only the following and lift
 terms.
 """
 
@@ -81,10 +85,10 @@ class RewardConfig:
         default_factory=lambda: ExpTerm(weight=0.2, decay=5.0, unit=1.0, threshold=0.5)
     )
     reaching: ExpTerm = field(
-        default_factory=lambda: ExpTerm(weight=1.0, decay=0.5, unit=0.14, threshold=0.07)
+        default_factory=lambda: ExpTerm(weight=1.0, decay=0.5, unit=0.14, threshold=0.17)
     )
     following: ExpTerm = field(
-        default_factory=lambda: ExpTerm(weight=10.0, decay=0.5, unit=0.08, threshold=1.0)
+        default_factory=lambda: ExpTerm(weight=10.0, decay=0.5, unit=0.08, threshold=34.0)
     )
     lift_weight: float = 10.0
     lift_low: float = 0.01
@@ -184,18 +188,20 @@ def reset_reason(s: RewardState, c: RewardConfig) -> str | None:
     ``smoothness.threshold``. From the lift frame on: fingertips too far from the object's
     surface (``reaching``) or the object too far from its trajectory (``following``).
     """
-    if s.step <= s.switch and s.reference_tips is not None:
+    tips_limit = c.fingertips.threshold
+    if s.step <= s.switch and s.reference_tips is not None and tips_limit is not None:
         tip_error = float(np.linalg.norm(s.tips - s.tip_targets, axis=1).mean())
         reference_error = float(np.linalg.norm(s.reference_tips - s.tip_targets, axis=1).mean())
-        if tip_error - reference_error > c.fingertips.threshold:
+        if tip_error - reference_error > tips_limit:
             return "fingertips"
-    if np.linalg.norm(s.residual_change) > c.smoothness.threshold:
+    smooth_limit = c.smoothness.threshold
+    if smooth_limit is not None and np.linalg.norm(s.residual_change) > smooth_limit:
         return "smoothness"
     if s.step >= s.lift_step:
         gap = float(np.linalg.norm(s.tips - s.com, axis=1).mean()) - s.object_radius
-        if gap > c.reaching.threshold:
+        if c.reaching.threshold is not None and gap > c.reaching.threshold:
             return "reaching"
         following = c.following.exponent(sum_of_squares(s.object_keypoints, s.target_keypoints))
-        if following > c.following.threshold:
+        if c.following.threshold is not None and following > c.following.threshold:
             return "following"
     return None

@@ -318,6 +318,9 @@ def train_ppo(
     wall_s = monitor.wall_s()
     env.close()
     curves = pd.DataFrame(rows)
+    for column in ("sr_grasp", "sr_follow"):  # absent while no episode has finished
+        if column not in curves:
+            curves[column] = np.nan
     curves.to_csv(run_dir / "curves.csv", index=False)
     plot_curves(curves, run_dir / "curves.png", title)
     model.save(run_dir / "policy.zip")

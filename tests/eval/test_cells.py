@@ -198,3 +198,18 @@ def test_a_demonstration_longer_than_the_window_is_a_timeout():
         and "beyond the 1 s window" in row["message"]
     )
     assert 0 <= row["wall_s"] < 5.0
+
+
+def test_a_policy_with_its_own_subset_evaluates_only_that_subset():
+    vividex = {**SMOKE_TRAINING["vividex_sp"], "max_trajectories": 1}
+    budget = BudgetConfig(
+        name="smoke",
+        max_objects=1,
+        max_per_object=2,
+        training={**SMOKE_TRAINING, "vividex_sp": vividex},
+    )
+    setup = replace(SETUP, budget=budget)
+    position = Cell(embodiment="leap_ur5e", method="position", split="test_unseen", seed=0)
+    assert len(run_cell(position, setup, "key", progress=False)) == 2
+    [row] = run_cell(replace(position, method="vividex_sp"), setup, "key", progress=False)
+    assert "outside the budget's subset" not in str(row.get("message", ""))
