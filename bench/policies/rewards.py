@@ -85,7 +85,7 @@ class RewardConfig:
         default_factory=lambda: ExpTerm(weight=0.2, decay=5.0, unit=1.0, threshold=0.5)
     )
     reaching: ExpTerm = field(
-        default_factory=lambda: ExpTerm(weight=1.0, decay=0.5, unit=0.14, threshold=0.17)
+        default_factory=lambda: ExpTerm(weight=1.0, decay=0.5, unit=0.23, threshold=0.17)
     )
     following: ExpTerm = field(
         default_factory=lambda: ExpTerm(weight=10.0, decay=0.5, unit=0.08, threshold=34.0)

@@ -14,7 +14,7 @@ reward:
   fingertips: {weight: 1.0, decay: 0.4, unit: 0.09, threshold: 0.1}
   fingerdips: {weight: 0.5, decay: 0.4, unit: 0.09, threshold: null}
   smoothness: {weight: 0.2, decay: 5.0, unit: 1.0, threshold: 0.5}
-  reaching: {weight: 1.0, decay: 0.5, unit: 0.14, threshold: 0.17}
+  reaching: {weight: 1.0, decay: 0.5, unit: 0.23, threshold: 0.17}
   following: {weight: 10.0, decay: 0.5, unit: 0.08, threshold: 34.0}
   lift_weight: 10.0
   lift_low: 0.01

@@ -29,12 +29,12 @@ def state(**changes) -> RewardState:
 
     tips − tip_targets: (0.045, 0, 0) and 0           → Σ‖d‖² = 0.002025
     dips − dip_targets: (0, 0.09, 0) and 0            → Σ‖d‖² = 0.0081
-    tips − com: (−0.07, 0, 0) and (0.07, 0, 0)        → Σ‖d‖² = 0.0098
+    tips − com: (−0.115, 0, 0) and (0.115, 0, 0)      → Σ‖d‖² = 0.02645
     object keypoint 0 − its target: (0, 0, 0.04)      → Σ‖d‖² = 0.0016
     com z − rest z = 0.045                            → lift (0.045 − 0.01)/0.07 = 0.5
     Δa^r = (0.3, 0.4)                                 → ‖Δa^r‖² = 0.25
     """
-    tips = COM + np.array([[-0.07, 0.0, 0.0], [0.07, 0.0, 0.0]])
+    tips = COM + np.array([[-0.115, 0.0, 0.0], [0.115, 0.0, 0.0]])
     targets = KEYPOINTS.copy()
     targets[0, 2] += 0.04
     values = {
@@ -60,7 +60,7 @@ def state(**changes) -> RewardState:
 # w·exp(−γ·Σ‖d‖²/u²) with the default table:
 FINGERTIPS = 1.0 * math.exp(-0.4 * 0.002025 / 0.09**2)  # 1·e^(−0.4·0.25)
 FINGERDIPS = 0.5 * math.exp(-0.4 * 0.0081 / 0.09**2)  # 0.5·e^(−0.4·1)
-REACHING = 1.0 * math.exp(-0.5 * 0.0098 / 0.14**2)  # 1·e^(−0.5·0.5)
+REACHING = 1.0 * math.exp(-0.5 * 0.02645 / 0.23**2)  # 1·e^(−0.5·0.5)
 FOLLOWING = 10.0 * math.exp(-0.5 * 0.0016 / 0.08**2)  # 10·e^(−0.5·0.25)
 LIFT = 10.0 * 0.5  # 10·clip((0.045 − 0 − 0.01)/(0.08 − 0.01), 0, 1)
 SMOOTHNESS = 0.2 * math.exp(-5.0 * 0.25 / 1.0**2)  # 0.2·e^(−5·0.25)
@@ -228,13 +228,14 @@ def reaching_state(gap: float, step: int = 25) -> RewardState:
 
 
 def test_reaching_resets_from_the_lift_frame_when_the_tips_leave_the_surface():
-    # mean ‖p − com‖ − radius = 0.07 ± ε vs the threshold 0.07
-    assert reset_reason(reaching_state(0.07 + EPS), CONFIG) == "reaching"
-    assert reset_reason(reaching_state(0.07 - EPS), CONFIG) is None
+    # mean ‖p − com‖ − radius = 0.17 ± ε vs the threshold 0.17
+    assert reset_reason(reaching_state(0.17 + EPS), CONFIG) == "reaching"
+    assert reset_reason(reaching_state(0.17 - EPS), CONFIG) is None
 
 
 def test_no_reaching_reset_before_the_lift_frame():
     assert reset_reason(reaching_state(0.5, step=24), CONFIG) is None
+    assert reset_reason(reaching_state(0.5, step=25), CONFIG) == "reaching"
 
 
 def following_state(scale: float, step: int = 25) -> RewardState:
@@ -245,16 +246,19 @@ def following_state(scale: float, step: int = 25) -> RewardState:
 
 
 def test_following_resets_from_the_lift_frame_when_the_object_leaves_its_track():
-    # Σ‖(ô − o)/0.08‖² = (1 ± ε)² vs the threshold 1
-    assert reset_reason(following_state(1 + 1e-6), CONFIG) == "following"
-    assert reset_reason(following_state(1 - 1e-6), CONFIG) is None
+    # Σ‖(ô − o)/0.08‖² = 34·(1 ± ε)² vs the threshold 34
+    assert reset_reason(following_state(math.sqrt(34) * (1 + 1e-6)), CONFIG) == "following"
+    assert reset_reason(following_state(math.sqrt(34) * (1 - 1e-6)), CONFIG) is None
 
 
 def test_no_following_reset_before_the_lift_frame():
-    assert reset_reason(following_state(3.0, step=24), CONFIG) is None
+    assert reset_reason(following_state(10.0, step=24), CONFIG) is None
+    assert reset_reason(following_state(10.0, step=25), CONFIG) == "following"
 
 
 def test_thresholds_come_from_the_config():
-    config = replace(CONFIG, reaching=replace(CONFIG.reaching, threshold=0.2))
-    assert reset_reason(reaching_state(0.15), CONFIG) == "reaching"
-    assert reset_reason(reaching_state(0.15), config) is None
+    config = replace(CONFIG, reaching=replace(CONFIG.reaching, threshold=0.25))
+    assert reset_reason(reaching_state(0.2), CONFIG) == "reaching"
+    assert reset_reason(reaching_state(0.2), config) is None
+    unbounded = replace(CONFIG, reaching=replace(CONFIG.reaching, threshold=None))
+    assert reset_reason(reaching_state(5.0), unbounded) is None
