@@ -8,7 +8,7 @@ training:
   # 2 cores. 4 fork workers, not 2: the workers' step times vary with contact, so 2 lockstep
   # workers idle a quarter of the time (benchmarks/train_speed.py measures single, 2 and 4).
   dexh2r:
-    total_steps: 400000
+    total_steps: 300000
     n_envs: 4
     n_steps: 256
     batch_size: 256
