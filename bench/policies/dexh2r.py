@@ -282,11 +282,18 @@ def _cached_references(
 def publish_training(
     results_dir: Path, run_dir: Path, summary: TrainingSummary, record: dict[str, Any]
 ) -> None:
-    """Writes the run's training record and copies its curves (CSV, PNG) into the store."""
+    """Writes the run's training record and copies its curves (CSV, PNG) into the store.
+
+    Runs are content-addressed, so a record already stored under the run's key describes
+    this very training: it is kept (with its own commit and date), not rewritten by a
+    later job that reuses the cached policy.
+    """
     from bench.results.store import ResultsStore  # the store imports the eval harness
 
     store = ResultsStore(results_dir)
     key = run_dir.name
+    if store.has_training(key):
+        return
     store.write_training(key, record)
     for name in ("curves.csv", "curves.png"):
         shutil.copyfile(run_dir / name, store.root / "training" / f"{key}.{name.split('.')[1]}")

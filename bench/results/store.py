@@ -36,6 +36,8 @@ from bench.paths import REPO_ROOT
 from bench.results.schema import COLUMNS, SCHEMA_VERSION, TRAINING_COLUMNS
 
 _META_KEY = b"bench"
+_OUTPUTS = (":(exclude)results", ":(exclude)paper_tables")
+"""Pathspecs of the published outputs, which ``code_commit``'s dirty check ignores."""
 
 
 class StoreSchemaError(BenchError, RuntimeError):
@@ -50,13 +52,17 @@ def cell_key(config: Mapping[str, Any]) -> str:
 
 @cache
 def code_commit() -> str:
-    """``git rev-parse HEAD`` of the checkout, ``+dirty`` if tracked files are modified."""
+    """``git rev-parse HEAD`` of the checkout, ``+dirty`` if tracked files are modified.
+
+    The published outputs (``results/``, ``paper_tables/``) do not count as modifications: a
+    run that writes into the store must not mark its own later records dirty.
+    """
     try:
         head = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", *_OUTPUTS],
             cwd=REPO_ROOT,
             capture_output=True,
             text=True,
@@ -172,10 +178,17 @@ class ResultsStore:
         """The resolved config stored with finished cell ``key``."""
         return self._metadata(self.cell_path(key))["config"]
 
+    def training_path(self, key: str) -> Path:
+        return self.root / "training" / f"{key}.json"
+
+    def has_training(self, key: str) -> bool:
+        """A training record of run ``key`` is stored."""
+        return self.training_path(key).is_file()
+
     def write_training(self, key: str, record: Mapping[str, Any]) -> Path:
         """Writes one training record (columns of :data:`TRAINING_COLUMNS`)."""
         typed_frame([dict(record)], TRAINING_COLUMNS)  # validates the columns
-        path = self.root / "training" / f"{key}.json"
+        path = self.training_path(key)
         text = json.dumps(dict(record), indent=2, default=str)
         _atomic_write_bytes(path, lambda tmp: tmp.write_text(text))
         return path

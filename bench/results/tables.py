@@ -285,6 +285,7 @@ def table_simulation(df: pd.DataFrame, budget: str | None = None) -> str:
     caption = (
         rf"Quantitative results on seen and unseen objects ({_budget_text(rows)}). "
         rf"{_CELL_NOTE} Best per test set, embodiment and metric in bold (ties all bold)."
+        rf"{_subset_text(rows)}"
     )
     body = _tabular(spec, r"\textwidth", header, blocks)
     return _document(rows, df, "table*", caption, "table:simulation", body)
@@ -581,6 +582,28 @@ def _budget_text(rows: pd.DataFrame, noun: str = "episodes") -> str:
     seeds = ", ".join(str(s) for s in sorted(rows["seed"].unique()))
     budget = latex_escape(str(rows["budget"].iloc[0]))
     return f"budget {budget}, {len(rows)} {noun}, seeds {seeds}"
+
+
+def _subset_text(rows: pd.DataFrame) -> str:
+    """`` Evaluated on fewer episodes ...: ViViDex-SP 24 of 126.`` for each method with fewer
+    episodes than the most evaluated method in some (test set, embodiment) where it ran (a
+    per-cell subset such as ViViDex-SP's ``max_trajectories``); "of" sums those maxima.
+    Empty when no method has fewer."""
+    counts = rows.groupby(["split", "embodiment", "method"]).size()
+    most = counts.groupby(level=["split", "embodiment"]).transform("max")
+    ran = counts.groupby(level="method").sum()
+    possible = most.groupby(level="method").sum()
+    fewer = [
+        f"{latex_escape(display_name(m, METHODS))} {int(ran[m])} of {int(possible[m])}"
+        for m in ordered(ran.index, METHODS)
+        if ran[m] < possible[m]
+    ]
+    if not fewer:
+        return ""
+    return (
+        " Evaluated on fewer episodes (a seeded subset of each cell's demonstrations at this "
+        f"budget): {', '.join(fewer)}."
+    )
 
 
 def _document(

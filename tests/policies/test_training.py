@@ -28,11 +28,13 @@ from bench.policies import dexh2r as dexh2r_module
 from bench.policies.training import (
     ObservationNormalizer,
     PPOConfig,
+    TrainingSummary,
     converged_iteration,
     is_finished,
     load_summary,
     train_ppo,
 )
+from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import ResultsStore
 from tests.eval import FAST_DATA, FAST_SCENE
 
@@ -271,3 +273,44 @@ def test_normaliser_adds_epsilon_to_the_variance():
     np.testing.assert_allclose(out["x"], [5.0, -3.0 / np.sqrt(3.01)], rtol=1e-6)
     out = normalizer({"x": np.array([-1.0, 0.0])})
     np.testing.assert_array_equal(out["x"], np.array([-10.0, 0.0], np.float32))  # −1/0.1 = −10
+
+
+def test_publishing_keeps_a_stored_record_of_the_same_run(tmp_path):
+    run_dir = tmp_path / "run1"
+    run_dir.mkdir()
+    for name in ("curves.csv", "curves.png"):
+        (run_dir / name).write_text(name)
+    summary = TrainingSummary(
+        train_s=10.0,
+        iterations=2,
+        env_steps=256,
+        converged_iteration=1,
+        unstable_episodes=0,
+        final_sr_grasp=0.5,
+        final_sr_follow=0.0,
+    )
+
+    def record(commit: str) -> dict:
+        return {
+            "run": "run1",
+            "embodiment": "leap_ur5e",
+            "method": "dexh2r",
+            "variant": "default",
+            "budget": "smoke",
+            "seed": 0,
+            "train_s": 10.0,
+            "iterations": 2,
+            "converged_iteration": 1,
+            "env_steps": 256,
+            "commit": commit,
+            "machine": "test",
+            "created": "2026-12-17T00:00:00+00:00",
+            "schema_version": SCHEMA_VERSION,
+        }
+
+    results = tmp_path / "results"
+    dexh2r_module.publish_training(results, run_dir, summary, record("trained-here"))
+    dexh2r_module.publish_training(results, run_dir, summary, record("reused-later"))
+    [stored] = ResultsStore(results).load_training().to_dict("records")
+    assert stored["commit"] == "trained-here"
+    assert (results / "training" / "run1.csv").read_text() == "curves.csv"

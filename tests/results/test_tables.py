@@ -284,6 +284,16 @@ def test_simulation_header_provenance_and_default_variant_only(df):
     assert "(budget cpu, 33 episodes, seeds 0, 1)" in tex
 
 
+def test_simulation_caption_names_methods_evaluated_on_fewer_episodes(df):
+    # Allegro seen: Position 1 episode where DexH2R has 4; elsewhere the counts are equal
+    assert (
+        "Evaluated on fewer episodes (a seeded subset of each cell's demonstrations at this "
+        "budget): Position 11 of 14." in table_simulation(df)
+    )
+    equal = df[~((df["embodiment"] == "allegro_gen3") & (df["split"] == "test_seen"))]
+    assert "fewer episodes" not in table_simulation(equal)
+
+
 def test_simulation_orders_unknown_methods_last_and_escapes_them(df):
     plugin = frame(episodes("leap_ur5e", "my_scaled_position", "test_seen", [G, N]))
     tex = table_simulation(pd.concat([plugin, df], ignore_index=True))
