@@ -54,7 +54,10 @@ class PPOConfig:
         n_epochs: Passes over each batch.
         learning_rate, gamma, gae_lambda, clip_range, ent_coef: PPO's.
         log_std_init: Initial log std of the Gaussian policy: small, so that the residual
-            starts near zero (with SB3's 0.01-gain action head, its mean does too).
+            starts near zero (with SB3's 0.01-gain action head, its mean does too). DexH2R's
+            residual accumulates, so its noise is a random walk on the joint targets;
+            ``benchmarks/exploration_noise.py`` measures what each value leaves of the
+            primitive's success (−3 keeps half of it on LEAP, −2 a fifth).
         net_arch: Hidden sizes of the actor and critic MLPs after the encoders.
         checkpoint_every: Iterations between checkpoints.
         torch_threads: Threads torch uses for the gradient steps.
@@ -70,7 +73,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.0
-    log_std_init: float = -2.0
+    log_std_init: float = -3.0
     net_arch: tuple[int, ...] = (256, 128)
     checkpoint_every: int = 10
     torch_threads: int = 2

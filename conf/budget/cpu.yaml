@@ -14,7 +14,10 @@ training:
     batch_size: 256
     n_epochs: 5
     learning_rate: 1.0e-4
-    log_std_init: -2.0
+    # exp(-3) = 0.05: the accumulated residual turns exploration into a random walk on the
+    # joint targets; benchmarks/exploration_noise.py (LEAP, 40 episodes) measured SR_follow
+    # 25 % without noise, 12.5 % at -3 and 5 % at -2 (the value of the first cpu run)
+    log_std_init: -3.0
     checkpoint_every: 10
     max_train_demos: null
   # ViViDex-SP: one policy per trajectory, on a fixed subset of max_trajectories = 4

@@ -13,7 +13,7 @@ training:
     batch_size: 32768
     n_epochs: 5
     learning_rate: 1.0e-5
-    log_std_init: -2.0
+    log_std_init: -3.0     # as budget cpu (benchmarks/exploration_noise.py)
     checkpoint_every: 50
     max_train_demos: null
   # ViViDex-SP at ViViDex's PPO settings (agent/ppo.yaml: 32 envs x 128 steps, batch 256,
