@@ -28,7 +28,7 @@ from bench.eval.rollout import EvalConfig
 from bench.human.pipeline import DataConfig
 from bench.paths import REPO_ROOT
 from bench.results.stats import metric_means
-from bench.results.store import ResultsStore, cell_key
+from bench.results.store import ResultsStore, cell_key, code_commit
 from bench.scenes.table_top import SceneConfig
 
 log = logging.getLogger(__name__)
@@ -131,6 +131,7 @@ def run_job(
     progress: bool = True,
 ) -> JobReport:
     """Runs (or reuses) every cell; never raises for one cell's crash."""
+    code_commit()  # cached now: records name the tree the job started from, not a later edit
     report = JobReport()
     keys = []
     for cell in cells:

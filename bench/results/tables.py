@@ -585,24 +585,27 @@ def _budget_text(rows: pd.DataFrame, noun: str = "episodes") -> str:
 
 
 def _subset_text(rows: pd.DataFrame) -> str:
-    """`` Evaluated on fewer episodes ...: ViViDex-SP 24 of 126.`` for each method with fewer
-    episodes than the most evaluated method in some (test set, embodiment) where it ran (a
-    per-cell subset such as ViViDex-SP's ``max_trajectories``); "of" sums those maxima.
-    Empty when no method has fewer."""
+    """`` Evaluated on fewer episodes ...: ViViDex-SP 24 of 126 (seed 0).`` for each method with
+    fewer episodes than the most evaluated method in some (test set, embodiment) where it ran (a
+    per-cell subset such as ViViDex-SP's ``max_trajectories``, or fewer seeds); "of" sums those
+    maxima, the parenthesis names the method's seeds. Empty when no method has fewer."""
     counts = rows.groupby(["split", "embodiment", "method"]).size()
     most = counts.groupby(level=["split", "embodiment"]).transform("max")
     ran = counts.groupby(level="method").sum()
     possible = most.groupby(level="method").sum()
+    seeds = rows.groupby("method")["seed"].unique()
     fewer = [
-        f"{latex_escape(display_name(m, METHODS))} {int(ran[m])} of {int(possible[m])}"
+        f"{latex_escape(display_name(m, METHODS))} {int(ran[m])} of {int(possible[m])} "
+        f"({'seed' if len(seeds[m]) == 1 else 'seeds'} {', '.join(map(str, sorted(seeds[m])))})"
         for m in ordered(ran.index, METHODS)
         if ran[m] < possible[m]
     ]
     if not fewer:
         return ""
     return (
-        " Evaluated on fewer episodes (a seeded subset of each cell's demonstrations at this "
-        f"budget): {', '.join(fewer)}."
+        " Evaluated on fewer episodes than the most evaluated method of the same test set and "
+        "embodiment (a seeded subset of each cell's demonstrations, or fewer seeds): "
+        f"{', '.join(fewer)}."
     )
 
 

@@ -28,7 +28,7 @@ from bench.human.augmentation import AugmentationConfig
 from bench.human.pipeline import prepare_data
 from bench.objects import rest_height
 from bench.paths import CONF_DIR
-from bench.results.store import ResultsStore, cell_key
+from bench.results.store import ResultsStore, cell_key, code_commit
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import make_scene
 
@@ -169,6 +169,20 @@ def test_a_crashing_cell_is_recorded_and_the_job_goes_on(tmp_path, monkeypatch):
     again = run_job(cells, SETUP, store, progress=False)
     assert [o.status for o in again.outcomes] == ["computed", "reused"]
     assert store.failures() == []
+
+
+def test_the_job_reads_its_commit_before_the_first_cell(tmp_path, monkeypatch):
+    cached_when_the_cell_starts = []
+
+    def stop(cell, setup, key, *, progress=True, results_dir=None):
+        cached_when_the_cell_starts.append(code_commit.cache_info().currsize)
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(job_module, "run_cell", stop)
+    code_commit.cache_clear()
+    cell = Cell(embodiment="leap_ur5e", method="position", split="test_unseen", seed=0)
+    run_job([cell], SETUP, ResultsStore(tmp_path), progress=False)
+    assert cached_when_the_cell_starts == [1]
 
 
 def test_test_splits_and_train_originals_do_not_depend_on_augmentation():

@@ -287,11 +287,15 @@ def test_simulation_header_provenance_and_default_variant_only(df):
 def test_simulation_caption_names_methods_evaluated_on_fewer_episodes(df):
     # Allegro seen: Position 1 episode where DexH2R has 4; elsewhere the counts are equal
     assert (
-        "Evaluated on fewer episodes (a seeded subset of each cell's demonstrations at this "
-        "budget): Position 11 of 14." in table_simulation(df)
+        "Evaluated on fewer episodes than the most evaluated method of the same test set and "
+        "embodiment (a seeded subset of each cell's demonstrations, or fewer seeds): "
+        "Position 11 of 14 (seeds 0, 1)." in table_simulation(df)
     )
     equal = df[~((df["embodiment"] == "allegro_gen3") & (df["split"] == "test_seen"))]
     assert "fewer episodes" not in table_simulation(equal)
+    # GeoRT's seed-1 episodes removed: fewer episodes, and the one seed left is named
+    seed0 = df[~((df["method"] == "geort") & (df["seed"] == 1))]
+    assert "Position 11 of 14 (seeds 0, 1), GeoRT 4 of 8 (seed 0)." in table_simulation(seed0)
 
 
 def test_simulation_orders_unknown_methods_last_and_escapes_them(df):
