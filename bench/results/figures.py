@@ -69,12 +69,21 @@ def plot_success(
                     capsize=3,
                     label=label,
                 )
-            ax.set_xticks(x, [display_name(m, METHODS) for m in methods], rotation=30, ha="right")
+            ax.set_xticks(x, method_labels(methods, estimates), rotation=30, ha="right")
             ax.set_ylim(0, 100)
             ax.set_title(f"{display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}")
             ax.set_ylabel("success rate (%)")
     axes[0][0].legend()
     return _save(fig, path)
+
+
+def method_labels(methods: list[str], estimates: list[dict[str, Estimate]]) -> list[str]:
+    """``"Position (99)"``: each method's name and episode count, ``"DexH2R (not run)"`` for
+    none, so a missing bar is not read as 0 % and a 4-episode bar not as a 99-episode one."""
+    return [
+        f"{display_name(m, METHODS)} ({e['sr_grasp'].n or 'not run'})"
+        for m, e in zip(methods, estimates, strict=True)
+    ]
 
 
 def plot_switching(

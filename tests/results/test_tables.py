@@ -17,7 +17,7 @@ import pytest
 
 from bench.paths import REPO_ROOT
 from bench.results import tables as tables_module
-from bench.results.figures import plot_failures, plot_success, plot_switching
+from bench.results.figures import method_labels, plot_failures, plot_success, plot_switching
 from bench.results.report import load_reported, side_by_side
 from bench.results.schema import COLUMNS, TRAINING_COLUMNS
 from bench.results.stats import bootstrap_ci, summarize
@@ -591,6 +591,18 @@ def test_figures_are_png_files(df, tmp_path):
     for plot in (plot_success, plot_switching, plot_failures):
         path = plot(df, tmp_path / f"{plot.__name__}.png")
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_success_bars_are_labelled_with_their_episode_counts(df):
+    # Allegro seen holds 1 Position episode, 4 DexH2R episodes and no GeoRT episode
+    groups = df[(df["embodiment"] == "allegro_gen3") & (df["split"] == "test_seen")]
+    methods = ["position", "geort", "dexh2r"]
+    estimates = [summarize(groups[groups["method"] == m]) for m in methods]
+    assert method_labels(methods, estimates) == [
+        "Position (1)",
+        "GeoRT (not run)",
+        "DexH2R (4)",
+    ]
 
 
 # --- the CLI --------------------------------------------------------------------------------
