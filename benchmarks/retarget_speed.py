@@ -26,7 +26,11 @@ inference rate (``GeoRTRetargeter.retarget_batch`` on every frame at once, best 
 map trained in a second or two (inference cost does not depend on training), if
 ``bench.retargeters.geort`` exists.
 
-Usage: ``python benchmarks/retarget_speed.py [--objects ...] [--demos 2] [--clock cpu|wall]``.
+``--position-damping D`` adds a row for our Position with Levenberg damping D (the config's
+default is 1e-4), paired in the same run with the default and the references.
+
+Usage: ``python benchmarks/retarget_speed.py [--objects ...] [--demos 2] [--clock cpu|wall]
+[--position-damping 1e-3]``.
 """
 
 from __future__ import annotations
@@ -165,6 +169,9 @@ def main() -> None:
     parser.add_argument("--demos", type=int, default=2, help="demonstrations per object")
     parser.add_argument("--embodiments", nargs="+", default=EMBODIMENTS.names())
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
+    parser.add_argument(
+        "--position-damping", type=float, help="also time our Position with this damping"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -174,7 +181,7 @@ def main() -> None:
         f"{len(source)} demonstrations of {', '.join(args.objects)} at 10 Hz\n"
     )
     header = (
-        f"{'embodiment':<13} {'method':<9} {'ours ms':>8} {'dex-r ms':>9} {'dexi ms':>8} "
+        f"{'embodiment':<13} {'method':<16} {'ours ms':>8} {'dex-r ms':>9} {'dexi ms':>8} "
         f"{'ref/ours':>8} {'dexi/ours':>9} | {'ours mm':>7} {'dex-r mm':>8} {'own mm':>7} "
         f"{'dexi own':>8} | target"
     )
@@ -201,30 +208,37 @@ def main() -> None:
                 "ours": make_retargeter(method, kinematics, hand_only=True),
                 "dex-r": make_retargeter(f"dex_retargeting_{method}", kinematics, hand_only=True),
             }
+            variants = {method: "ours"}
+            if method == "position" and args.position_damping is not None:
+                solvers["ours-damped"] = make_retargeter(
+                    method, kinematics, hand_only=True, damping=args.position_damping
+                )
+                variants[f"position λ={args.position_damping:g}"] = "ours-damped"
             try:
                 solvers["dexi"] = DexiRsRetargeter(kinematics, method=method, hand_only=True)
             except Exception as exc:  # dexi-rs is optional: report, don't abort the table
                 print(f"  dexi-rs unavailable for {embodiment} {method}: {exc!r}")
             times, paths = paired_run(solvers, pinned, scene.home, args.clock)
             median = {name: 1e3 * float(np.median(t)) for name, t in times.items()}
-            ours_mm = 1e3 * mean_error(solvers["ours"], paths["ours"], pinned)
             reference = solvers["dex-r"]
             assert isinstance(reference, ReferenceRetargeter)
             ref_mm = 1e3 * mean_error(reference, paths["dex-r"], pinned)
             own_mm = 1e3 * own_link_error(reference, paths["dex-r"], pinned)
             dexi = solvers.get("dexi")
-            dexi_ms, dexi_ratio, dexi_own = "n/a", "n/a", "n/a"
+            dexi_ms, dexi_own = "n/a", "n/a"
             if isinstance(dexi, DexiRsRetargeter):
                 dexi_ms = f"{median['dexi']:.2f}"
-                dexi_ratio = f"{median['dexi'] / median['ours']:.1f}x"
                 dexi_own = f"{1e3 * own_link_error(dexi, paths['dexi'], pinned):.1f}"
-            ratio = median["dex-r"] / median["ours"]
-            met = ratio >= SPEEDUP_TARGET and ours_mm <= own_mm
-            print(
-                f"{embodiment:<13} {method:<9} {median['ours']:>8.2f} {median['dex-r']:>9.2f} "
-                f"{dexi_ms:>8} {ratio:>7.1f}x {dexi_ratio:>9} | {ours_mm:>7.1f} {ref_mm:>8.1f} "
-                f"{own_mm:>7.1f} {dexi_own:>8} | {'met' if met else 'not met'}"
-            )
+            for label, ours in variants.items():
+                ours_mm = 1e3 * mean_error(solvers[ours], paths[ours], pinned)
+                ratio = median["dex-r"] / median[ours]
+                dexi_ratio = f"{median['dexi'] / median[ours]:.1f}x" if "dexi" in median else "n/a"
+                met = ratio >= SPEEDUP_TARGET and ours_mm <= own_mm
+                print(
+                    f"{embodiment:<13} {label:<16} {median[ours]:>8.2f} {median['dex-r']:>9.2f} "
+                    f"{dexi_ms:>8} {ratio:>7.1f}x {dexi_ratio:>9} | {ours_mm:>7.1f} "
+                    f"{ref_mm:>8.1f} {own_mm:>7.1f} {dexi_own:>8} | {'met' if met else 'not met'}"
+                )
         position = make_retargeter("position", kinematics)
         times, paths = paired_run({"ours": position}, anchored, scene.home, args.clock)
         step = 1e3 * float(np.median(times["ours"]))
