@@ -588,15 +588,15 @@ def _subset_text(rows: pd.DataFrame) -> str:
     """`` Evaluated on fewer episodes ...: ViViDex-SP 24 of 126 (seed 0).`` for each method with
     fewer episodes than the most evaluated method in some (test set, embodiment) where it ran (a
     per-cell subset such as ViViDex-SP's ``max_trajectories``, or fewer seeds); "of" sums those
-    maxima, the parenthesis names the method's seeds. Empty when no method has fewer."""
+    maxima, the parenthesis names the method's seeds (per embodiment where they differ). Empty
+    when no method has fewer."""
     counts = rows.groupby(["split", "embodiment", "method"]).size()
     most = counts.groupby(level=["split", "embodiment"]).transform("max")
     ran = counts.groupby(level="method").sum()
     possible = most.groupby(level="method").sum()
-    seeds = rows.groupby("method")["seed"].unique()
     fewer = [
         f"{latex_escape(display_name(m, METHODS))} {int(ran[m])} of {int(possible[m])} "
-        f"({'seed' if len(seeds[m]) == 1 else 'seeds'} {', '.join(map(str, sorted(seeds[m])))})"
+        f"({_seeds_text(rows[rows['method'] == m])})"
         for m in ordered(ran.index, METHODS)
         if ran[m] < possible[m]
     ]
@@ -606,6 +606,22 @@ def _subset_text(rows: pd.DataFrame) -> str:
         " Evaluated on fewer episodes than the most evaluated method of the same test set and "
         "embodiment (a seeded subset of each cell's demonstrations, or fewer seeds): "
         f"{', '.join(fewer)}."
+    )
+
+
+def _seeds_text(rows: pd.DataFrame) -> str:
+    """``seed 0`` or ``seeds 0, 1`` when every embodiment of ``rows`` ran the same seeds, else
+    per embodiment: ``LEAP Hand seeds 0, 1; Allegro Hand seed 0``."""
+
+    def text(seeds) -> str:
+        return f"{'seed' if len(seeds) == 1 else 'seeds'} {', '.join(map(str, sorted(seeds)))}"
+
+    per_embodiment = {e: frozenset(g["seed"]) for e, g in rows.groupby("embodiment")}
+    if len(set(per_embodiment.values())) == 1:
+        return text(next(iter(per_embodiment.values())))
+    return "; ".join(
+        f"{latex_escape(display_name(e, EMBODIMENTS))} {text(per_embodiment[e])}"
+        for e in ordered(per_embodiment, EMBODIMENTS)
     )
 
 

@@ -296,6 +296,13 @@ def test_simulation_caption_names_methods_evaluated_on_fewer_episodes(df):
     # GeoRT's seed-1 episodes removed: fewer episodes, and the one seed left is named
     seed0 = df[~((df["method"] == "geort") & (df["seed"] == 1))]
     assert "Position 11 of 14 (seeds 0, 1), GeoRT 4 of 8 (seed 0)." in table_simulation(seed0)
+    # Position's seed-1 episodes removed on LEAP only: its seeds are named per embodiment
+    leap_seed0 = df[
+        ~((df["method"] == "position") & (df["seed"] == 1) & (df["embodiment"] == "leap_ur5e"))
+    ]
+    assert "Position 7 of 14 (LEAP Hand seed 0; Allegro Hand seeds 0, 1)." in table_simulation(
+        leap_seed0
+    )
 
 
 def test_simulation_orders_unknown_methods_last_and_escapes_them(df):
