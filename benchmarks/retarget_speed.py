@@ -232,7 +232,9 @@ def main() -> None:
             for label, ours in variants.items():
                 ours_mm = 1e3 * mean_error(solvers[ours], paths[ours], pinned)
                 ratio = median["dex-r"] / median[ours]
-                dexi_ratio = f"{median['dexi'] / median[ours]:.1f}x" if "dexi" in median else "n/a"
+                dexi_ratio = "n/a"
+                if isinstance(dexi, DexiRsRetargeter):
+                    dexi_ratio = f"{median['dexi'] / median[ours]:.1f}x"
                 met = ratio >= SPEEDUP_TARGET and ours_mm <= own_mm
                 print(
                     f"{embodiment:<13} {label:<16} {median[ours]:>8.2f} {median['dex-r']:>9.2f} "
