@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from importlib.util import find_spec
 
 import numpy as np
 import pytest
@@ -29,6 +30,7 @@ from bench.human.pipeline import prepare_data
 from bench.objects import rest_height
 from bench.paths import CONF_DIR
 from bench.results.store import ResultsStore, cell_key, code_commit
+from bench.retargeters import reference
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import make_scene
 
@@ -39,7 +41,18 @@ SMOKE = BudgetConfig(name="smoke", max_objects=1, max_per_object=1, training=SMO
 SETUP = Setup(data=FAST_DATA, scene=FAST_SCENE, budget=SMOKE, methods={"geort": TINY_GEORT})
 
 
-@pytest.mark.parametrize("method", known_methods())
+REFERENCE_MISSING = pytest.mark.skipif(
+    find_spec("dex_retargeting") is None, reason=reference.INSTALL_HINT
+)
+
+
+@pytest.mark.parametrize(
+    "method",
+    [
+        pytest.param(m, marks=REFERENCE_MISSING) if m.startswith("dex_retargeting_") else m
+        for m in known_methods()
+    ],
+)
 def test_every_known_method_runs_a_cell(method):
     cell = Cell(embodiment="leap_ur5e", method=method, split="test_unseen", seed=0)
     [row] = run_cell(cell, SETUP, "key", progress=False)
