@@ -17,8 +17,10 @@ the median over all frames; ``ref/ours`` is the dex-retargeting median over ours
 Keypoint error: the mean over frames of ``quality.keypoint_error`` (our keypoint sites vs the
 α-scaled human keypoints). The reference optimises its own URDF links, whose fingertips lie
 8-20 mm from our pad-centre sites, so its error is also given on those links (``own``); the
-target compares ours with that. Target: ours ≥ 5× faster than dex-retargeting at equal or
-lower keypoint error.
+target compares ours with that. For Position a second reference, ``ref@sites``
+(``target_links="sites"``: its target links moved onto our keypoint sites), optimises the very
+points ours does, and its rows compare the two on them. Target: ours ≥ 5× faster than
+dex-retargeting at equal or lower keypoint error.
 
 Also printed: the full arm+hand Position retargeter per embodiment on the same demonstrations
 anchored in front of the robot (median step time, keypoint error), and GeoRT's batched
@@ -26,11 +28,12 @@ inference rate (``GeoRTRetargeter.retarget_batch`` on every frame at once, best 
 map trained in a second or two (inference cost does not depend on training), if
 ``bench.retargeters.geort`` exists.
 
-``--position-damping D`` adds a row for our Position with Levenberg damping D (the config's
-default is 1e-4), paired in the same run with the default and the references.
+``--position KEY=VALUE ...`` adds rows for our Position with those settings of
+:class:`~bench.retargeters.position.PositionConfig` (e.g. ``iterations=2 damping=3e-3``; the
+defaults are 3 and 1e-4), paired in the same run with the default and the references.
 
 Usage: ``python benchmarks/retarget_speed.py [--objects ...] [--demos 2] [--clock cpu|wall]
-[--position-damping 1e-3]``.
+[--position iterations=2 damping=3e-3]``.
 """
 
 from __future__ import annotations
@@ -163,6 +166,24 @@ def geort_rate(kinematics: RobotKinematics, keypoints: np.ndarray) -> str:
     return f"{len(keypoints) / best:,.0f} frames/s (batch of {len(keypoints)} frames, wall clock)"
 
 
+def position_settings(pairs: list[str]) -> dict[str, float | int]:
+    """``["iterations=2", "damping=3e-3"]`` → ``{"iterations": 2, "damping": 0.003}``.
+
+    Raises:
+        SystemExit: a pair is not KEY=VALUE with a numeric value.
+    """
+    settings: dict[str, float | int] = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        try:
+            settings[key] = int(value) if value.isdigit() else float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not key:
+            raise SystemExit(f"--position takes KEY=VALUE pairs with numbers, got {pair!r}")
+    return settings
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--objects", nargs="+", default=list(OBJECTS))
@@ -170,9 +191,14 @@ def main() -> None:
     parser.add_argument("--embodiments", nargs="+", default=EMBODIMENTS.names())
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
     parser.add_argument(
-        "--position-damping", type=float, help="also time our Position with this damping"
+        "--position",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="also time our Position with these settings (e.g. iterations=2 damping=3e-3)",
     )
     args = parser.parse_args()
+    variant = position_settings(args.position)
     torch.set_num_threads(1)
 
     source = load_or_generate(args.objects, SyntheticConfig(trajectories_per_object=args.demos))
@@ -181,7 +207,7 @@ def main() -> None:
         f"{len(source)} demonstrations of {', '.join(args.objects)} at 10 Hz\n"
     )
     header = (
-        f"{'embodiment':<13} {'method':<16} {'ours ms':>8} {'dex-r ms':>9} {'dexi ms':>8} "
+        f"{'embodiment':<13} {'method':<44} {'ours ms':>8} {'dex-r ms':>9} {'dexi ms':>8} "
         f"{'ref/ours':>8} {'dexi/ours':>9} | {'ours mm':>7} {'dex-r mm':>8} {'own mm':>7} "
         f"{'dexi own':>8} | target"
     )
@@ -209,38 +235,48 @@ def main() -> None:
                 "dex-r": make_retargeter(f"dex_retargeting_{method}", kinematics, hand_only=True),
             }
             variants = {method: "ours"}
-            if method == "position" and args.position_damping is not None:
-                solvers["ours-damped"] = make_retargeter(
-                    method, kinematics, hand_only=True, damping=args.position_damping
+            if method == "position" and variant:
+                solvers["ours-variant"] = make_retargeter(
+                    method, kinematics, hand_only=True, **variant
                 )
-                variants[f"position λ={args.position_damping:g}"] = "ours-damped"
+                variants[f"position {','.join(args.position)}"] = "ours-variant"
+            references = {"": "dex-r"}
+            if method == "position":
+                solvers["dex-r-sites"] = make_retargeter(
+                    "dex_retargeting_position", kinematics, hand_only=True, target_links="sites"
+                )
+                references[", ref@sites"] = "dex-r-sites"
             try:
                 solvers["dexi"] = DexiRsRetargeter(kinematics, method=method, hand_only=True)
             except Exception as exc:  # dexi-rs is optional: report, don't abort the table
                 print(f"  dexi-rs unavailable for {embodiment} {method}: {exc!r}")
             times, paths = paired_run(solvers, pinned, scene.home, args.clock)
             median = {name: 1e3 * float(np.median(t)) for name, t in times.items()}
-            reference = solvers["dex-r"]
-            assert isinstance(reference, ReferenceRetargeter)
-            ref_mm = 1e3 * mean_error(reference, paths["dex-r"], pinned)
-            own_mm = 1e3 * own_link_error(reference, paths["dex-r"], pinned)
+            errors_mm = {
+                name: 1e3 * mean_error(solvers[name], paths[name], pinned)
+                for name in (*variants.values(), *references.values())
+            }
             dexi = solvers.get("dexi")
-            dexi_ms, dexi_own = "n/a", "n/a"
-            if isinstance(dexi, DexiRsRetargeter):
-                dexi_ms = f"{median['dexi']:.2f}"
-                dexi_own = f"{1e3 * own_link_error(dexi, paths['dexi'], pinned):.1f}"
-            for label, ours in variants.items():
-                ours_mm = 1e3 * mean_error(solvers[ours], paths[ours], pinned)
-                ratio = median["dex-r"] / median[ours]
-                dexi_ratio = "n/a"
-                if isinstance(dexi, DexiRsRetargeter):
-                    dexi_ratio = f"{median['dexi'] / median[ours]:.1f}x"
-                met = ratio >= SPEEDUP_TARGET and ours_mm <= own_mm
-                print(
-                    f"{embodiment:<13} {label:<16} {median[ours]:>8.2f} {median['dex-r']:>9.2f} "
-                    f"{dexi_ms:>8} {ratio:>7.1f}x {dexi_ratio:>9} | {ours_mm:>7.1f} "
-                    f"{ref_mm:>8.1f} {own_mm:>7.1f} {dexi_own:>8} | {'met' if met else 'not met'}"
-                )
+            for suffix, ref in references.items():
+                reference = solvers[ref]
+                assert isinstance(reference, ReferenceRetargeter)
+                own_mm = 1e3 * own_link_error(reference, paths[ref], pinned)
+                dexi_ms, dexi_own = "n/a", "n/a"
+                if isinstance(dexi, DexiRsRetargeter) and ref == "dex-r":
+                    dexi_ms = f"{median['dexi']:.2f}"
+                    dexi_own = f"{1e3 * own_link_error(dexi, paths['dexi'], pinned):.1f}"
+                for label, ours in variants.items():
+                    ratio = median[ref] / median[ours]
+                    dexi_ratio = "n/a"
+                    if dexi_ms != "n/a":
+                        dexi_ratio = f"{median['dexi'] / median[ours]:.1f}x"
+                    met = ratio >= SPEEDUP_TARGET and errors_mm[ours] <= own_mm
+                    print(
+                        f"{embodiment:<13} {label + suffix:<44} {median[ours]:>8.2f} "
+                        f"{median[ref]:>9.2f} {dexi_ms:>8} {ratio:>7.1f}x {dexi_ratio:>9} | "
+                        f"{errors_mm[ours]:>7.1f} {errors_mm[ref]:>8.1f} {own_mm:>7.1f} "
+                        f"{dexi_own:>8} | {'met' if met else 'not met'}"
+                    )
         position = make_retargeter("position", kinematics)
         times, paths = paired_run({"ours": position}, anchored, scene.home, args.clock)
         step = 1e3 * float(np.median(times["ours"]))

@@ -135,8 +135,9 @@ class Retargeter(ABC):
             q = self.q_prev
         except Exception as exc:  # a plugin's bug must name the plugin
             raise PluginError(f"retargeter '{self.name}' raised on a frame: {exc!r}") from exc
-        q = np.clip(q, self.q_prev - self.max_step, self.q_prev + self.max_step)
-        q = np.clip(q, self.lower, self.upper)
+        # minimum/maximum, not np.clip: the same values at a fraction of its overhead per call
+        q = np.minimum(np.maximum(q, self.q_prev - self.max_step), self.q_prev + self.max_step)
+        q = np.minimum(np.maximum(q, self.lower), self.upper)
         self.q_prev = q
         return q.copy(), time.perf_counter() - start
 

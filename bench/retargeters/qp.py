@@ -142,14 +142,13 @@ def gauss_newton(
             cost += 0.5 * anchor_weight * float(offset @ offset)
         return cost, r, w
 
-    x = np.clip(x0, lb, ub)
+    x = np.minimum(np.maximum(x0, lb), ub)
     energy, r, w = evaluate(x)
-    diagonal = slice(None, None, len(x) + 1)
     for _ in range(config.iterations):
         J = jacobian()
         JW = J.T * w
         P = JW @ J
-        P.flat[diagonal] += config.damping + anchor_weight
+        P.reshape(-1)[:: len(x) + 1] += config.damping + anchor_weight  # a view of the diagonal
         c = JW @ r
         if anchor_weight:
             c += anchor_weight * (x - x0)
@@ -218,7 +217,7 @@ class GaussNewtonRetargeter(Retargeter):
         """
         assert self.q_prev is not None
         lb, ub = step_box(self.q_prev, self.lower, self.upper, self.max_step)
-        q = np.clip(q_start, lb, ub)
+        q = np.minimum(np.maximum(q_start, lb), ub)
 
         def active_residuals(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
             q[active] = x

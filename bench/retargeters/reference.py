@@ -15,6 +15,10 @@ the URDF from ``dexi_rs.asset_path('robots/hands')`` and changes only this:
   the reference's answers.
 - The warm start and the regulariser's anchor (``last_qpos``) are q_{t−1}, the previous
   output after the base class's clipping, as for our retargeters.
+- With ``target_links="sites"`` (Position only), its target links are fixed links added to a
+  copy of the URDF at our keypoint sites (:func:`sites_urdf`), so that both optimisers are
+  scored on the same robot points. The bundled YAML's fingertip links lie 8-20 mm from our
+  pad-centre sites (its middle links coincide with ours).
 
 Inputs, per frame, in the reference's wrist (URDF root) frame. With the human operator frame
 R_h and palm centre c (:mod:`bench.human.hand_frames`; the frame is already in dex-retargeting's
@@ -44,6 +48,8 @@ from :class:`~bench.retargeters.wrist.WristTracker` (or stay at q_{t−1} with `
 from __future__ import annotations
 
 import importlib
+import tempfile
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -64,6 +70,7 @@ if TYPE_CHECKING:
     from dex_retargeting.seq_retarget import SeqRetargeting
 
 Method = Literal["position", "vector", "dexpilot"]
+TargetLinks = Literal["urdf", "sites"]
 INSTALL_HINT = "install the reference extra: pip install -e '.[reference]'"
 
 
@@ -154,11 +161,18 @@ class ReferenceConfig(RetargeterConfig):
         hand_only: Hold the arm at q_{t−1} instead of tracking the human wrist.
         wrist_iterations: Palm-IK iterations per frame of the wrist tracker.
         low_pass_alpha: The reference's output filter y ← y + a(x − y); None = no filter.
+        target_links: Position's target links: ``urdf``, the bundled YAML's links; ``sites``,
+            links placed at our keypoint sites (:func:`sites_urdf`).
     """
 
     hand_only: bool = False
     wrist_iterations: int = 30
     low_pass_alpha: float | None = None
+    target_links: TargetLinks = "urdf"
+
+    def __post_init__(self) -> None:
+        if self.target_links not in ("urdf", "sites"):
+            raise ValueError(f"target_links must be urdf or sites, got {self.target_links!r}")
 
 
 class ReferenceRetargeter(Retargeter):
@@ -171,7 +185,8 @@ class ReferenceRetargeter(Retargeter):
 
     Raises:
         MissingAssetError: dex-retargeting or dexi-rs is not installed.
-        ValueError: the hand or the method has no reference counterpart.
+        ValueError: the hand or the method has no reference counterpart, or
+            ``target_links="sites"`` is asked of Vector or DexPilot.
     """
 
     def __init__(self, kinematics: RobotKinematics, *, method: Method, **options: Any):
@@ -195,21 +210,10 @@ class ReferenceRetargeter(Retargeter):
         )
         if method == "position":
             self.yaml["add_dummy_free_joint"] = False
+        elif self.params.target_links != "urdf":
+            raise ValueError(f"target_links='sites' applies to position only, not {method}")
         config_module.RetargetingConfig.set_default_urdf_dir(str(self.urdf_dir))
-        self.retargeting: SeqRetargeting = config_module.RetargetingConfig.from_dict(
-            dict(self.yaml)
-        ).build()
-        optimizer = self.retargeting.optimizer
         self.num_arm = kinematics.index.num_arm
-        hand_names = list(kinematics.index.joint_names[self.num_arm :])
-        self.columns = np.array(
-            [hand_names.index(self.hand.joint_map[n]) for n in self.retargeting.joint_names]
-        )
-        """Our hand-joint index of each reference joint (pinocchio order)."""
-        limits = np.stack([self.lower, self.upper], axis=1)[self.num_arm + self.columns]
-        optimizer.set_joint_limit(limits[optimizer.idx_pin2target], epsilon=0.0)
-        self.retargeting.joint_limits = limits[optimizer.idx_pin2target]
-        self.human_indices = np.asarray(optimizer.target_link_human_indices, int)
         self.wrist = (
             None
             if self.params.hand_only
@@ -220,17 +224,46 @@ class ReferenceRetargeter(Retargeter):
         self._root_body = mujoco.mj_name2id(
             kinematics.model, mujoco.mjtObj.mjOBJ_BODY, HAND_PREFIX + self.hand.mjcf_body
         )
-        robot = optimizer.robot
-        robot.compute_forward_kinematics(robot.q0)
-        self._link_in_root = robot.get_link_pose(robot.get_link_index(self.hand.urdf_link))
-        links = reference_yaml(self.hand, "position")["target_link_names"]
-        self._keypoint_links = [robot.get_link_index(name) for name in links]
+        self._build(config_module)
         home_hand = (
-            np.zeros(len(hand_names)) if self.spec.home_hand is None else self.spec.home_hand
+            np.zeros(kinematics.num_joints - self.num_arm)
+            if self.spec.home_hand is None
+            else self.spec.home_hand
         )
         home = np.clip(np.concatenate([self.spec.home_arm, home_hand]), self.lower, self.upper)
         self.site_pose = self.site_in_root(home)
         """T: our palm site in the URDF root frame, with the hand at home."""
+        if self.params.target_links == "sites":
+            urdf = self.urdf_dir / self.yaml["urdf_path"]
+            self.yaml["urdf_path"], self.yaml["target_link_names"] = sites_urdf(
+                urdf, self.yaml["target_link_names"], self.sites_in_links(home)
+            )
+            self._build(config_module)
+
+    def _build(self, config_module: ModuleType) -> None:
+        """Builds the optimiser of ``self.yaml`` on our joint limits and indexes its links."""
+        self.retargeting: SeqRetargeting = config_module.RetargetingConfig.from_dict(
+            dict(self.yaml)
+        ).build()
+        optimizer = self.retargeting.optimizer
+        hand_names = list(self.kinematics.index.joint_names[self.num_arm :])
+        self.columns = np.array(
+            [hand_names.index(self.hand.joint_map[n]) for n in self.retargeting.joint_names]
+        )
+        """Our hand-joint index of each reference joint (pinocchio order)."""
+        limits = np.stack([self.lower, self.upper], axis=1)[self.num_arm + self.columns]
+        optimizer.set_joint_limit(limits[optimizer.idx_pin2target], epsilon=0.0)
+        self.retargeting.joint_limits = limits[optimizer.idx_pin2target]
+        self.human_indices = np.asarray(optimizer.target_link_human_indices, int)
+        robot = optimizer.robot
+        robot.compute_forward_kinematics(robot.q0)
+        self._link_in_root = robot.get_link_pose(robot.get_link_index(self.hand.urdf_link))
+        position_yaml = (
+            self.yaml if self.method == "position" else reference_yaml(self.hand, "position")
+        )
+        self._keypoint_links = [
+            robot.get_link_index(name) for name in position_yaml["target_link_names"]
+        ]
 
     def to_reference(self, hand_q: np.ndarray) -> np.ndarray:
         """Our hand joints (n_hand,) → the reference's joint vector (its pinocchio order)."""
@@ -259,13 +292,27 @@ class ReferenceRetargeter(Retargeter):
 
         They are the target links of its Position YAML (fingertip links, then middles), the
         counterparts of our keypoint sites (``spec.human_keypoint_indices``); the middles
-        coincide with ours, its fingertip links lie 8-20 mm from our pad-centre sites.
+        coincide with ours, its fingertip links lie 8-20 mm from our pad-centre sites (with
+        ``target_links="sites"``, they are our sites).
         """
         robot = self.retargeting.optimizer.robot
         robot.compute_forward_kinematics(self.to_reference(q[self.num_arm :]))
         local = np.array([robot.get_link_pose(i)[:3, 3] for i in self._keypoint_links])
         pose = self.root_pose(q)
         return local @ pose[:3, :3].T + pose[:3, 3]
+
+    def sites_in_links(self, q: np.ndarray) -> np.ndarray:
+        """Our keypoint sites at ``q`` in the frames of the Position YAML's links, (N, 3).
+
+        Each site and its link belong to one rigid finger segment, so the result does not
+        depend on ``q`` (tests/retargeters/test_reference.py checks it on random joints).
+        """
+        root = self.root_pose(q)
+        in_root = (self.kinematics.keypoints(q) - root[:3, 3]) @ root[:3, :3]
+        robot = self.retargeting.optimizer.robot
+        robot.compute_forward_kinematics(self.to_reference(q[self.num_arm :]))
+        poses = [robot.get_link_pose(i) for i in self._keypoint_links]
+        return np.array([T[:3, :3].T @ (p - T[:3, 3]) for T, p in zip(poses, in_root, strict=True)])
 
     def reference_input(self, keypoints: np.ndarray) -> np.ndarray:
         """The reference's ``ref_value`` for one frame of human ``keypoints`` (21, 3).
@@ -307,6 +354,28 @@ class ReferenceRetargeter(Retargeter):
         warm_start = self.to_reference(q[self.num_arm :])
         q[self.num_arm + self.columns] = self.optimise(ref_value, warm_start)
         return q
+
+
+def sites_urdf(urdf: Path, parents: list[str], offsets: np.ndarray) -> tuple[str, list[str]]:
+    """A copy of ``urdf`` with a fixed link ``bench_keypoint_k`` at ``offsets[k]`` in ``parents[k]``.
+
+    Written to a fresh temporary folder (dex-retargeting's ``build`` writes its own copy there
+    too). Returns the copy's absolute path and the new links' names.
+    """
+    tree = ET.parse(urdf)
+    robot = tree.getroot()
+    names = []
+    for k, (parent, offset) in enumerate(zip(parents, offsets, strict=True)):
+        name = f"bench_keypoint_{k}"
+        ET.SubElement(robot, "link", name=name)
+        joint = ET.SubElement(robot, "joint", name=f"{name}_joint", type="fixed")
+        ET.SubElement(joint, "parent", link=parent)
+        ET.SubElement(joint, "child", link=name)
+        ET.SubElement(joint, "origin", xyz=" ".join(f"{v:.9g}" for v in offset), rpy="0 0 0")
+        names.append(name)
+    path = Path(tempfile.mkdtemp(prefix="bench_reference-")) / urdf.name
+    tree.write(path)
+    return str(path), names
 
 
 def pin_to_palm(keypoints: np.ndarray, kinematics: RobotKinematics, q: np.ndarray) -> np.ndarray:

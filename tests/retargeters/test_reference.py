@@ -228,3 +228,46 @@ def test_ours_is_as_accurate_as_the_reference_on_identical_inputs(
     record_property("keypoint_error_mm", errors_mm)
     print(embodiment, method, errors_mm)
     assert ours_error <= 2.0 * theirs_own, errors_mm
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENT_NAMES)
+def test_sites_target_links_are_our_keypoint_sites(embodiment: str) -> None:
+    """With ``target_links="sites"`` the reference's Position links are our keypoint sites at
+    random joints (Shadow's URDF finger segments differ from the MJCF's by up to 0.2 mm)."""
+    kin = kinematics(embodiment)
+    retargeter = ReferenceRetargeter(kin, method="position", hand_only=True, target_links="sites")
+    assert retargeter.yaml["target_link_names"][0] == "bench_keypoint_0"
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        q = random_q(kin, rng)
+        np.testing.assert_allclose(retargeter.link_keypoints(q), kin.keypoints(q), atol=3e-4)
+
+
+def test_sites_target_links_are_validated() -> None:
+    kin = kinematics("leap_ur5e")
+    with pytest.raises(ValueError, match="target_links must be urdf or sites, got 'tips'"):
+        ReferenceRetargeter(kin, method="position", target_links="tips")
+    with pytest.raises(
+        ValueError, match="target_links='sites' applies to position only, not vector"
+    ):
+        ReferenceRetargeter(kin, method="vector", target_links="sites")
+
+
+@pytest.mark.parametrize("embodiment", EMBODIMENT_NAMES)
+def test_our_position_is_as_accurate_as_the_reference_on_the_same_points(embodiment: str) -> None:
+    """Hand-only on the pinned synthetic stream, both optimising our keypoint sites: our mean
+    keypoint error is at most the reference's (its SmoothL1 loss and step regulariser against our
+    squared error and hard step bound)."""
+    kin, home = kinematics(embodiment), scene(embodiment).home
+    source = synthetic_demo()
+    demo = source.with_updates(
+        keypoints=pin_to_palm(source.keypoints, kin, home),
+        object_pos=np.zeros_like(source.object_pos),
+    )
+    ours = make_retargeter("position", kin, hand_only=True)
+    theirs = make_retargeter("dex_retargeting_position", kin, hand_only=True, target_links="sites")
+    errors = [
+        quality.keypoint_error(r, r.retarget(demo, home).q, demo.keypoints, demo.object_pos).mean()
+        for r in (ours, theirs)
+    ]
+    assert errors[0] <= errors[1], errors
