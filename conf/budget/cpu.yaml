@@ -13,7 +13,10 @@ training:
     n_steps: 256
     batch_size: 256
     n_epochs: 5
-    learning_rate: 1.0e-4
+    # 3e-5, not 1e-4: at 1e-4 the LEAP seed-0 run's training success fell from the primitive's
+    # level (SR_follow 7.5 % over its first 20 iterations, 0.4 % over its last 20); at 3e-5 it
+    # rose (10.8 % to 23 %) and the test split's SR_follow went from 0 % to 30 % (README)
+    learning_rate: 3.0e-5
     # exp(-3) = 0.05: the accumulated residual turns exploration into a random walk on the
     # joint targets; benchmarks/exploration_noise.py (LEAP, 40 episodes) measured SR_follow
     # 25 % without noise, 12.5 % at -3 and 5 % at -2 (the value of the first cpu run)
