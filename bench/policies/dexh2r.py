@@ -323,14 +323,7 @@ def dexh2r_policy(context: MethodContext, **options: Any) -> ResidualPolicyContr
             context.results_dir,
             run_dir,
             summary,
-            context.training_record(
-                run=run_dir.name,
-                method="dexh2r",
-                train_s=summary.train_s,
-                iterations=summary.iterations,
-                converged_iteration=summary.converged_iteration,
-                env_steps=summary.env_steps,
-            ),
+            context.training_record(**summary.record_values(run_dir.name, "dexh2r")),
         )
     return ResidualPolicyController(_load_cached(run_dir), config.residual())
 

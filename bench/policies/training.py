@@ -35,6 +35,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
+from bench.results.store import code_commit, machine, now_utc
+
 log = logging.getLogger(__name__)
 
 UNNORMALIZED_KEYS = ("object_index",)
@@ -81,7 +83,13 @@ class PPOConfig:
 
 @dataclass(frozen=True)
 class TrainingSummary:
-    """What a finished run reports (for table_time and the closing notes)."""
+    """What a finished run reports (for table_time and the closing notes).
+
+    ``commit``, ``machine`` and ``created`` are the provenance of the training itself (the job's
+    commit, the machine, the UTC time it finished), so that a job reusing the cached policy
+    publishes when and where it was trained; they are empty for runs cached before they were
+    recorded.
+    """
 
     train_s: float
     iterations: int
@@ -90,6 +98,22 @@ class TrainingSummary:
     unstable_episodes: int
     final_sr_grasp: float
     final_sr_follow: float
+    commit: str = ""
+    machine: str = ""
+    created: str = ""
+
+    def record_values(self, run: str, method: str) -> dict[str, Any]:
+        """The run's entries of a training record (``MethodContext.training_record``)."""
+        provenance = {"commit": self.commit, "machine": self.machine, "created": self.created}
+        return {
+            "run": run,
+            "method": method,
+            "train_s": self.train_s,
+            "iterations": self.iterations,
+            "converged_iteration": self.converged_iteration,
+            "env_steps": self.env_steps,
+            **{key: value for key, value in provenance.items() if value},
+        }
 
 
 class ObservationNormalizer:
@@ -140,13 +164,21 @@ def is_finished(run_dir: Path) -> bool:
     return all((run_dir / f).exists() for f in ("policy.zip", "normalizer.pkl", "summary.json"))
 
 
-def converged_iteration(curves: pd.DataFrame, fraction: float = 0.95, window: int = 5) -> int:
-    """First iteration whose rolling-mean SR_follow reaches ``fraction`` of the final one; −1 if it stays 0."""
+def converged_iteration(
+    curves: pd.DataFrame, fraction: float = 0.95, window: int | None = None
+) -> int:
+    """First iteration whose rolling mean of SR_follow reaches ``fraction`` of its final value.
+
+    The mean is over ``window`` iterations (default: a tenth of the run, at least 5, at most
+    all of it), and only full windows count, so that a lucky start of a long, noisy run is not
+    taken for convergence. −1 if the final mean is 0.
+    """
     if curves.empty:
         return -1
-    smooth = curves["sr_follow"].fillna(0.0).rolling(window, min_periods=1).mean()
+    size = min(len(curves), window or max(5, len(curves) // 10))
+    smooth = curves["sr_follow"].fillna(0.0).rolling(size, min_periods=size).mean()
     final = float(smooth.iloc[-1])
-    if final <= 0.0:
+    if not final > 0.0:
         return -1
     return int(curves["iteration"].iloc[int(np.argmax(smooth.to_numpy() >= fraction * final))])
 
@@ -338,9 +370,15 @@ def train_ppo(
         unstable_episodes=int(curves["unstable"].sum()) if "unstable" in curves else 0,
         final_sr_grasp=float(last["sr_grasp"].mean()) if "sr_grasp" in last else float("nan"),
         final_sr_follow=float(last["sr_follow"].mean()) if "sr_follow" in last else float("nan"),
+        **training_provenance(),
     )
     (run_dir / "summary.json").write_text(json.dumps(asdict(summary), indent=2))
     return summary
+
+
+def training_provenance() -> dict[str, str]:
+    """Commit (the job's, cached when it started), machine and UTC time, for a finished run."""
+    return {"commit": code_commit(), "machine": machine(), "created": now_utc()}
 
 
 def load_summary(run_dir: Path) -> TrainingSummary:

@@ -660,14 +660,7 @@ class StatePolicyController:
             results_dir,
             run_dir,
             summary,
-            self.context.training_record(
-                run=run_dir.name,
-                method=METHOD,
-                train_s=summary.train_s,
-                iterations=summary.iterations,
-                converged_iteration=summary.converged_iteration,
-                env_steps=summary.env_steps,
-            ),
+            self.context.training_record(**summary.record_values(run_dir.name, METHOD)),
         )
 
     def act(self, step: int, scene: Scene) -> np.ndarray:

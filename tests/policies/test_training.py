@@ -35,7 +35,7 @@ from bench.policies.training import (
     train_ppo,
 )
 from bench.results.schema import SCHEMA_VERSION
-from bench.results.store import ResultsStore
+from bench.results.store import ResultsStore, code_commit, machine
 from tests.eval import FAST_DATA, FAST_SCENE
 
 RUN_FILES = (
@@ -96,6 +96,9 @@ def test_smoke_training_end_to_end(tmp_path, monkeypatch):
     summary = load_summary(run_dir)
     assert (summary.env_steps, summary.iterations) == (256, 2)
     assert summary.train_s == pytest.approx(record["train_s"])
+    # the training's provenance, in the run and in the record
+    assert (summary.commit, summary.machine) == (code_commit(), machine())
+    assert (record["commit"], record["created"]) == (summary.commit, summary.created)
     curves = pd.read_csv(run_dir / "curves.csv")
     assert curves["iteration"].tolist() == [1, 2]
     assert curves["env_steps"].tolist() == [128, 256]
@@ -314,3 +317,40 @@ def test_publishing_keeps_a_stored_record_of_the_same_run(tmp_path):
     [stored] = ResultsStore(results).load_training().to_dict("records")
     assert stored["commit"] == "trained-here"
     assert (results / "training" / "run1.csv").read_text() == "curves.csv"
+
+
+def test_converged_iteration_ignores_a_lucky_start_of_a_long_run():
+    """100 iterations: a lucky 1.0 first, 49 at 0.1, then 50 at 0.5. The default window is 10
+    (a tenth of the run) and counts full windows only: the mean reaches 0.95 · 0.5 once the window
+    holds ten 0.5s, at iteration 60 (a 5-iteration mean from the first would say 1)."""
+    sr_follow = np.array([1.0] + [0.1] * 49 + [0.5] * 50)
+    assert converged_iteration(curves(sr_follow)) == 60
+
+
+def test_summary_record_values_carry_the_trainings_provenance():
+    summary = TrainingSummary(
+        train_s=1.0,
+        iterations=2,
+        env_steps=8,
+        converged_iteration=-1,
+        unstable_episodes=0,
+        final_sr_grasp=0.0,
+        final_sr_follow=0.0,
+        commit="abc",
+        machine="vm",
+        created="2026-12-17T00:00:00+00:00",
+    )
+    values = summary.record_values("run1", "dexh2r")
+    assert values == {
+        "run": "run1",
+        "method": "dexh2r",
+        "train_s": 1.0,
+        "iterations": 2,
+        "converged_iteration": -1,
+        "env_steps": 8,
+        "commit": "abc",
+        "machine": "vm",
+        "created": "2026-12-17T00:00:00+00:00",
+    }
+    legacy = replace(summary, commit="", machine="", created="")
+    assert "commit" not in legacy.record_values("run1", "dexh2r")
