@@ -82,6 +82,9 @@ ABLATIONS: Final = (
 )
 """The ablation sub-tables: caption, label, variant → row label."""
 
+ABLATION_LABELS: Final = {v: label for *_, labels in ABLATIONS for v, label in labels.items()}
+"""Variant → row label over both ablation sub-tables, in table order."""
+
 PACKAGES: Final = r"\usepackage{amsmath,booktabs,multirow,makecell,graphicx,caption}"
 
 _CELL_NOTE: Final = (
@@ -180,7 +183,8 @@ def select_switching(
 ) -> pd.DataFrame:
     """The ``dexh2r`` rows of the switching-step study, with a ``step`` column.
 
-    Variant ``switch_<k>`` has step ``k``; ``default`` has :data:`DEFAULT_SWITCH_STEP`.
+    Variant ``switch_<k>`` has step ``k``; ``default`` has :data:`DEFAULT_SWITCH_STEP`, on the
+    seeds of the ``switch_*`` rows only (:func:`matched_seeds`).
 
     Raises:
         TableDataError: no row has a ``switch_*`` variant.
@@ -194,7 +198,17 @@ def select_switching(
             f"{caller}: no dexh2r rows with variants switch_* for embodiment {embodiment}, "
             f"split {split} in the results"
         )
-    return one_budget(rows[rows["step"] >= 0], budget, caller, deciding=switched)
+    rows = one_budget(rows[rows["step"] >= 0], budget, caller, deciding=switched)
+    return matched_seeds(rows, rows[rows["variant"] != DEFAULT_VARIANT])
+
+
+def matched_seeds(rows: pd.DataFrame, studied: pd.DataFrame) -> pd.DataFrame:
+    """``rows`` on the seeds of ``studied`` only.
+
+    A study compares its variants with the default on the same seeds: the default usually ran
+    more seeds than the variants, and pooling those would compare different training runs.
+    """
+    return rows[rows["seed"].isin(studied["seed"].unique())]
 
 
 def metric_cells(estimates: Mapping[str, Estimate], bold: Collection[str] = ()) -> list[str]:
@@ -352,8 +366,9 @@ def table_ablation(
     """The paper's two ablation sub-tables of ``dexh2r`` (see :data:`ABLATIONS`).
 
     a) Ours / w/o data aug / w/o prim actions; b) Ours / w/o contacts / w/o dense reward, each
-    on ``embodiment`` and ``split``. Variants without rows are left out, and so is a sub-table
-    with none of its ablation variants. Best per sub-table column in bold.
+    on ``embodiment`` and ``split``, on the seeds the ablation variants ran (:func:`matched_seeds`;
+    the caption names each row's seeds where they differ). Variants without rows are left out,
+    and so is a sub-table with none of its ablation variants. Best per sub-table column in bold.
 
     Raises:
         TableDataError: no row has one of the ablation variants.
@@ -369,6 +384,7 @@ def table_ablation(
         )
     rows = where(rows, variant=[DEFAULT_VARIANT, *ablations])
     rows = one_budget(rows, budget, caller, deciding=studied)
+    rows = matched_seeds(rows, where(rows, variant=ablations))
     groups = _summaries(rows, ["variant"])
     header = [_row(["Method", *METRIC_HEADERS.values()])]
     panels = []
@@ -387,6 +403,7 @@ def table_ablation(
     caption = (
         rf"Ablation studies of the two stages ({hand}, {on}, {_budget_text(rows)}). "
         rf"{_CELL_NOTE} {_BOLD_NOTE}"
+        f"{_row_seeds_text(rows, 'variant', ABLATION_LABELS)}"
     )
     return _document(rows, df, "table", caption, "table:ablation", _join_panels(panels))
 
@@ -401,7 +418,8 @@ def table_switching(
     """The paper's switching-step table: ``dexh2r`` for each switching step.
 
     Rows: the steps present in ascending order (variants ``switch_<k>``, and ``default`` for
-    :data:`DEFAULT_SWITCH_STEP`); best per column in bold.
+    :data:`DEFAULT_SWITCH_STEP`), on the seeds the ``switch_*`` variants ran (the caption names
+    each row's seeds where they differ); best per column in bold.
 
     Raises:
         TableDataError: no row has a ``switch_*`` variant.
@@ -417,6 +435,7 @@ def table_switching(
     caption = (
         rf"DexH2R with different switching steps ({hand}, {on}, {_budget_text(rows)}; "
         rf"step {DEFAULT_SWITCH_STEP} is the default). {_CELL_NOTE} {_BOLD_NOTE}"
+        f"{_row_seeds_text(rows, 'step', {k: f'step {k}' for k in steps})}"
     )
     body = _tabular("c|cccc", r"\columnwidth", header, [block])
     return _document(rows, df, "table", caption, "table:switching", body)
@@ -579,9 +598,8 @@ def _join_panels(panels: list[list[str]]) -> list[str]:
 
 def _budget_text(rows: pd.DataFrame, noun: str = "episodes") -> str:
     """``budget cpu, 48 episodes, seeds 0, 1`` for a caption."""
-    seeds = ", ".join(str(s) for s in sorted(rows["seed"].unique()))
     budget = latex_escape(str(rows["budget"].iloc[0]))
-    return f"budget {budget}, {len(rows)} {noun}, seeds {seeds}"
+    return f"budget {budget}, {len(rows)} {noun}, {_seed_list(rows['seed'].unique())}"
 
 
 def _subset_text(rows: pd.DataFrame) -> str:
@@ -609,18 +627,35 @@ def _subset_text(rows: pd.DataFrame) -> str:
     )
 
 
+def _row_seeds_text(rows: pd.DataFrame, column: str, labels: Mapping[object, str]) -> str:
+    """`` Seeds per row: Ours: 0, 1; w/o contacts: 0.`` when the table's rows (the groups of
+    ``column``, named by ``labels``) ran different seeds; empty when they all ran the same."""
+    seeds = {key: tuple(sorted(group["seed"].unique())) for key, group in rows.groupby(column)}
+    if len(set(seeds.values())) <= 1:
+        return ""
+    per_row = "; ".join(
+        f"{latex_escape(label)}: {', '.join(map(str, seeds[key]))}"
+        for key, label in labels.items()
+        if key in seeds
+    )
+    return f" Seeds per row: {per_row}."
+
+
+def _seed_list(seeds: Iterable[int]) -> str:
+    """``seed 0`` or ``seeds 0, 1``."""
+    ordered_seeds = sorted(seeds)
+    noun = "seed" if len(ordered_seeds) == 1 else "seeds"
+    return f"{noun} {', '.join(map(str, ordered_seeds))}"
+
+
 def _seeds_text(rows: pd.DataFrame) -> str:
     """``seed 0`` or ``seeds 0, 1`` when every embodiment of ``rows`` ran the same seeds, else
     per embodiment: ``LEAP Hand seeds 0, 1; Allegro Hand seed 0``."""
-
-    def text(seeds) -> str:
-        return f"{'seed' if len(seeds) == 1 else 'seeds'} {', '.join(map(str, sorted(seeds)))}"
-
     per_embodiment = {e: frozenset(g["seed"]) for e, g in rows.groupby("embodiment")}
     if len(set(per_embodiment.values())) == 1:
-        return text(next(iter(per_embodiment.values())))
+        return _seed_list(next(iter(per_embodiment.values())))
     return "; ".join(
-        f"{latex_escape(display_name(e, EMBODIMENTS))} {text(per_embodiment[e])}"
+        f"{latex_escape(display_name(e, EMBODIMENTS))} {_seed_list(per_embodiment[e])}"
         for e in ordered(per_embodiment, EMBODIMENTS)
     )
 

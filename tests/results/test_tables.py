@@ -156,6 +156,11 @@ def body_rows(tex: str) -> list[list[str]]:
     ]
 
 
+def unbold(cell: str) -> str:
+    """``cell`` without its ``\\textbf{...}``."""
+    return re.sub(r"\\textbf\{([^}]*)\}", r"\1", cell)
+
+
 def bold_cells(tex: str) -> set[tuple[str, str, int]]:
     """(split, method, metric column) of every bold cell of a table_simulation."""
     bold, split = set(), ""
@@ -455,6 +460,35 @@ def test_ablation_without_variants_raises(df):
         "table_ablation: no dexh2r rows with variants no_aug, no_prim, no_contact, "
         "no_dense_reward for embodiment leap_ur5e, split test_seen in the results"
     )
+
+
+def test_ablation_compares_the_default_on_the_seeds_the_variants_ran(df):
+    # The ablation variants on seed 0 only: "Ours" is the default's seed-0 episodes
+    # (F(0.070, 0.500) and N), not its seeds 0 and 1 pooled (F, G, N, N).
+    on_seed_0 = df[(df.variant == "default") | (df.seed == 0)]
+    tex = table_ablation(on_seed_0)
+    ours = [unbold(cell) for cell in body_rows(tex.split(r"\begin{minipage}")[1])[0]]
+    assert ours == ["Ours", rf"50.0\% {PM}50.0}}", rf"50.0\% {PM}50.0}}", "0.070", "0.500"]
+    assert "4 episodes, seed 0)" in tex and "Seeds per row" not in tex
+
+
+def test_ablation_caption_names_each_rows_seeds_where_they_differ(df):
+    tex = table_ablation(df[(df.variant != "no_aug") | (df.seed == 0)])
+    assert "Seeds per row: Ours: 0, 1; w/o data aug: 0; w/o contacts: 0, 1." in tex
+
+
+def test_switching_compares_the_default_on_the_seeds_the_steps_ran(df):
+    rows = body_rows(table_switching(df[(df.variant == "default") | (df.seed == 0)]))
+    assert [row[0] for row in rows] == ["5", "15", "25"]
+    assert [unbold(cell) for cell in rows[1]] == [
+        "15",
+        rf"100.0\% {PM}0.0}}",
+        rf"100.0\% {PM}0.0}}",
+        "0.050",
+        "0.300",
+    ]
+    tex = table_switching(df[(df.variant != "switch_5") | (df.seed == 0)])
+    assert "Seeds per row: step 5: 0; step 15: 0, 1; step 25: 0, 1." in tex
 
 
 def test_switching_rows_are_the_steps_in_order(df):
