@@ -254,7 +254,11 @@ def train_dexh2r(
                     "features_extractor_class": DexH2RExtractor,
                     "features_extractor_kwargs": {"point_clouds": shape_clouds(scale)},
                 },
-                title=f"dexh2r {embodiment} seed {context.seed}",
+                title=" ".join(
+                    ["dexh2r", embodiment]
+                    + ([] if context.variant == "default" else [context.variant])
+                    + [f"seed {context.seed}"]
+                ),
                 progress=progress,
             )
     return run_dir, load_summary(run_dir)
