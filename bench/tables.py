@@ -18,9 +18,14 @@ from pathlib import Path
 
 from bench.errors import BenchError
 from bench.paths import REPO_ROOT
-from bench.results.figures import plot_failures, plot_success, plot_switching
+from bench.results.figures import (
+    plot_failures,
+    plot_learning_curves,
+    plot_success,
+    plot_switching,
+)
 from bench.results.report import load_reported, side_by_side
-from bench.results.store import load_results, load_training
+from bench.results.store import load_curves, load_results, load_training
 from bench.results.tables import (
     TableDataError,
     table_ablation,
@@ -57,6 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         episodes = load_results(args.results)
         training = load_training(args.results)
+        curves = load_curves(args.results, training["run"])
     except BenchError as exc:
         print(f"error: cannot read the results store {args.results}: {exc}", file=sys.stderr)
         return 1
@@ -92,6 +98,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     _produce(figures / "success.png", lambda path: plot_success(episodes, path, budget=budget))
     _produce(figures / "switching.png", lambda path: plot_switching(episodes, path, budget=budget))
     _produce(figures / "failures.png", lambda path: plot_failures(episodes, path, budget=budget))
+    _produce(
+        figures / "learning_curves.png",
+        lambda path: plot_learning_curves(training, curves, path, budget=budget),
+    )
     return 0 if written["table_simulation"] else 1
 
 

@@ -7,7 +7,7 @@ over episodes (:func:`bench.results.stats.bootstrap_ci`), absent for single-epis
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Final
 
@@ -20,10 +20,13 @@ from matplotlib.figure import Figure
 from bench.results.schema import FAILURE_REASONS
 from bench.results.stats import Estimate, summarize
 from bench.results.tables import (
+    DEFAULT_VARIANT,
     EMBODIMENTS,
     METHODS,
     SPLITS,
+    TableDataError,
     display_name,
+    one_budget,
     ordered,
     select_default,
     select_switching,
@@ -161,6 +164,61 @@ def plot_failures(
         ax.set_ylabel("episodes (%)")
         ax.set_title(display_name(embodiment, EMBODIMENTS))
     axes[0][-1].legend(title="failure", fontsize="small")
+    return _save(fig, path)
+
+
+def plot_learning_curves(
+    training: pd.DataFrame,
+    curves: Mapping[str, pd.DataFrame],
+    path: str | os.PathLike[str],
+    *,
+    budget: str | None = None,
+) -> Path:
+    """SR_grasp and SR_follow of DexH2R's training episodes over env steps, a line per policy.
+
+    A column per embodiment, a row per rate. Each line is one ``dexh2r`` training record of one
+    budget (``run`` → its learning curve in ``curves``): solid for the default variant, dashed
+    for an ablation, smoothed by a rolling mean over w = max(5, iterations / 10) iterations
+    (the window of ``converged_iteration``; partial windows at the start).
+
+    Returns:
+        ``path``.
+
+    Raises:
+        TableDataError: no ``dexh2r`` training record has a learning curve.
+    """
+    caller = "plot_learning_curves"
+    records = where(training, method="dexh2r")
+    records = records[records["run"].isin(list(curves))]
+    if records.empty:
+        raise TableDataError(
+            f"{caller}: no dexh2r training records with learning curves in the results"
+        )
+    records = one_budget(records, budget, caller)
+    records = records.assign(ablation=records["variant"] != DEFAULT_VARIANT).sort_values(
+        ["ablation", "variant", "seed"]
+    )
+    embodiments = ordered(records["embodiment"], EMBODIMENTS)
+    fig, axes = _figure(len(RATES), len(embodiments), (4.0, 3.0))
+    for j, embodiment in enumerate(embodiments):
+        for record in where(records, embodiment=embodiment).itertuples():
+            curve = curves[record.run]
+            window = min(len(curve), max(5, len(curve) // 10))
+            name = f"seed {record.seed}"
+            for i, metric in enumerate(RATES):
+                axes[i][j].plot(
+                    curve["env_steps"] / 1000,
+                    100 * curve[metric].rolling(window, min_periods=1).mean(),
+                    linestyle="--" if record.ablation else "-",
+                    label=f"{record.variant}, {name}" if record.ablation else name,
+                )
+        for i, label in enumerate(RATES.values()):
+            ax = axes[i][j]
+            ax.set_ylim(0, 100)
+            ax.set_xlabel("env steps (thousands)")
+            ax.set_ylabel(f"training {label} (%)")
+            ax.set_title(display_name(embodiment, EMBODIMENTS))
+            ax.legend(fontsize="small")
     return _save(fig, path)
 
 

@@ -81,3 +81,6 @@ TRAINING_COLUMNS: Final = {
     "schema_version": "int64",
 }
 """Column name → dtype of a training record (one per trained policy; feeds table_time)."""
+
+CURVE_COLUMNS: Final = ("iteration", "env_steps", "sr_grasp", "sr_follow")
+"""Columns every learning-curve file has (it has more: episode length, reward terms)."""

@@ -8,6 +8,7 @@ a sweep finds finished cells by key and recomputes nothing. Layout::
     <root>/cells/<key>.parquet       the cell's episode rows; its metadata holds the config
     <root>/cells/<key>.failed.json   a crashed cell: config and traceback (retried on rerun)
     <root>/training/<key>.json       one training record per trained policy (table_time)
+    <root>/training/<key>.csv        its learning curves, one row per PPO iteration
 
 Writes go to a temporary file in the same folder, then ``os.replace``: a killed run leaves
 at most a ``*.tmp`` file, which is never read, so a half-written cell is never taken as done.
@@ -20,7 +21,7 @@ import json
 import os
 import platform
 import subprocess
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from functools import cache
@@ -33,7 +34,7 @@ import pyarrow.parquet as pq
 
 from bench.errors import BenchError, DataFormatError
 from bench.paths import REPO_ROOT
-from bench.results.schema import COLUMNS, SCHEMA_VERSION, TRAINING_COLUMNS
+from bench.results.schema import COLUMNS, CURVE_COLUMNS, SCHEMA_VERSION, TRAINING_COLUMNS
 
 _META_KEY = b"bench"
 _OUTPUTS = (":(exclude)results", ":(exclude)paper_tables")
@@ -193,6 +194,30 @@ class ResultsStore:
         _atomic_write_bytes(path, lambda tmp: tmp.write_text(text))
         return path
 
+    def load_curves(self, keys: Iterable[str]) -> dict[str, pd.DataFrame]:
+        """The learning curves (``training/<key>.csv``) of the runs ``keys`` that have them.
+
+        Raises:
+            DataFormatError: a curve file is unreadable or lacks a column of
+                :data:`CURVE_COLUMNS`; the message names it.
+        """
+        curves = {}
+        for key in keys:
+            path = self.root / "training" / f"{key}.csv"
+            if not path.is_file():
+                continue
+            try:
+                table = pd.read_csv(path)
+            except (OSError, ValueError) as exc:
+                raise DataFormatError(f"learning-curve file {path} is unreadable ({exc})") from exc
+            missing = [c for c in CURVE_COLUMNS if c not in table.columns]
+            if missing:
+                raise DataFormatError(
+                    f"learning-curve file {path} lacks the columns {', '.join(missing)}"
+                )
+            curves[key] = table
+        return curves
+
     def load_cell(self, key: str) -> pd.DataFrame:
         """The episode records of finished cell ``key``."""
         return self._read(self.cell_path(key)).astype(COLUMNS)
@@ -255,3 +280,8 @@ def load_results(root: Path) -> pd.DataFrame:
 def load_training(root: Path) -> pd.DataFrame:
     """Every training record of the store under ``root``."""
     return ResultsStore(Path(root)).load_training()
+
+
+def load_curves(root: Path, keys: Iterable[str]) -> dict[str, pd.DataFrame]:
+    """The learning curves of the runs ``keys`` that have them, in the store under ``root``."""
+    return ResultsStore(Path(root)).load_curves(keys)

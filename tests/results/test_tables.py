@@ -15,9 +15,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from bench.errors import DataFormatError
 from bench.paths import REPO_ROOT
+from bench.results import figures as figures_module
 from bench.results import tables as tables_module
-from bench.results.figures import method_labels, plot_failures, plot_success, plot_switching
+from bench.results.figures import (
+    method_labels,
+    plot_failures,
+    plot_learning_curves,
+    plot_success,
+    plot_switching,
+)
 from bench.results.report import load_reported, side_by_side
 from bench.results.schema import COLUMNS, TRAINING_COLUMNS
 from bench.results.stats import bootstrap_ci, summarize
@@ -646,6 +654,56 @@ def test_success_bars_are_labelled_with_their_episode_counts(df):
     ]
 
 
+def curve(sr_follow: list[float]) -> pd.DataFrame:
+    """A learning curve of 10 iterations of 100 env steps with SR_grasp = 2 × SR_follow."""
+    iterations = np.arange(1, len(sr_follow) + 1)
+    follow = np.array(sr_follow)
+    return pd.DataFrame(
+        {"iteration": iterations, "env_steps": 100 * iterations, "sr_grasp": 2 * follow}
+    ).assign(sr_follow=follow)
+
+
+def test_learning_curves_draw_a_smoothed_line_per_training_record(tmp_path, monkeypatch):
+    drawn = {}
+    monkeypatch.setattr(figures_module, "_save", lambda fig, path: drawn.setdefault("fig", fig))
+    curves = {"run3": curve([0.0] * 5 + [0.1] * 5), "run0": curve([0.05] * 10)}
+    # TRAINING's run3 (LEAP no_prim seed 0) and run0 (LEAP default seed 0); run2 has no curve
+    plot_learning_curves(TRAINING, curves, tmp_path / "x.png")
+    axes = drawn["fig"].axes
+    assert [ax.get_title() for ax in axes] == ["LEAP Hand", "LEAP Hand"]
+    grasp, follow = ([(line.get_label(), line.get_linestyle()) for line in ax.lines] for ax in axes)
+    assert grasp == follow == [("seed 0", "-"), ("no_prim, seed 0", "--")]
+    line = axes[1].lines[1]
+    # a rolling mean over w = max(5, 10 // 10) = 5 iterations, partial at the start
+    assert np.allclose(line.get_xdata(), np.arange(1, 11) / 10)  # thousands of env steps
+    expected = [0, 0, 0, 0, 0, 2, 4, 6, 8, 10]
+    assert np.allclose(line.get_ydata(), expected)
+    assert np.allclose(axes[0].lines[1].get_ydata(), 2 * np.array(expected))
+
+
+def test_learning_curves_without_curves_raise():
+    with pytest.raises(TableDataError) as error:
+        plot_learning_curves(TRAINING, {}, "/nonexistent/x.png")
+    assert str(error.value) == (
+        "plot_learning_curves: no dexh2r training records with learning curves in the results"
+    )
+
+
+def test_store_reads_learning_curves_and_names_a_bad_file(tmp_path):
+    (tmp_path / "training").mkdir()
+    curve([0.1, 0.2]).to_csv(tmp_path / "training" / "good.csv", index=False)
+    pd.DataFrame({"iteration": [1]}).to_csv(tmp_path / "training" / "bad.csv", index=False)
+    store = ResultsStore(tmp_path)
+    loaded = store.load_curves(["good", "absent"])
+    assert list(loaded) == ["good"] and loaded["good"]["sr_follow"].tolist() == [0.1, 0.2]
+    with pytest.raises(DataFormatError) as error:
+        store.load_curves(["bad"])
+    assert str(error.value) == (
+        f"learning-curve file {tmp_path / 'training' / 'bad.csv'} lacks the columns "
+        "env_steps, sr_grasp, sr_follow"
+    )
+
+
 # --- the CLI --------------------------------------------------------------------------------
 
 
@@ -672,6 +730,8 @@ def test_cli_writes_tables_report_and_figures(tmp_path, capsys):
         f"wrote {out}/figures/success.png",
         f"wrote {out}/figures/switching.png",
         f"wrote {out}/figures/failures.png",
+        f"skipped {out}/figures/learning_curves.png: plot_learning_curves: no dexh2r training "
+        "records with learning curves in the results",
     ]
     tex = (out / "table_simulation.tex").read_text()
     assert tex.splitlines()[:3] == [
