@@ -245,6 +245,7 @@ def train_dexh2r(
                 reference_tips=_cached_references(run_dir, tasks, scenes, residual, progress),
             )
             scale = next(iter(scenes.values())).object_scale
+            variant = "" if context.variant == "default" else f" {context.variant}"
             train_ppo(
                 run_dir,
                 make_env,
@@ -254,11 +255,7 @@ def train_dexh2r(
                     "features_extractor_class": DexH2RExtractor,
                     "features_extractor_kwargs": {"point_clouds": shape_clouds(scale)},
                 },
-                title=" ".join(
-                    ["dexh2r", embodiment]
-                    + ([] if context.variant == "default" else [context.variant])
-                    + [f"seed {context.seed}"]
-                ),
+                title=f"dexh2r {embodiment}{variant} seed {context.seed}",
                 progress=progress,
             )
     return run_dir, load_summary(run_dir)
@@ -299,8 +296,9 @@ def publish_training(
     if store.has_training(key):
         return
     store.write_training(key, record)
-    for name in ("curves.csv", "curves.png"):
-        shutil.copyfile(run_dir / name, store.root / "training" / f"{key}.{name.split('.')[1]}")
+    curves = store.curves_path(key)
+    shutil.copyfile(run_dir / "curves.csv", curves)
+    shutil.copyfile(run_dir / "curves.png", curves.with_suffix(".png"))
 
 
 def dexh2r_policy(context: MethodContext, **options: Any) -> ResidualPolicyController:

@@ -35,6 +35,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
+from bench.results.stats import curve_window
 from bench.results.store import code_commit, machine, now_utc
 
 log = logging.getLogger(__name__)
@@ -175,7 +176,7 @@ def converged_iteration(
     """
     if curves.empty:
         return -1
-    size = min(len(curves), window or max(5, len(curves) // 10))
+    size = curve_window(len(curves), window)
     smooth = curves["sr_follow"].fillna(0.0).rolling(size, min_periods=size).mean()
     final = float(smooth.iloc[-1])
     if not final > 0.0:

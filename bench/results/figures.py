@@ -18,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from bench.results.schema import FAILURE_REASONS
-from bench.results.stats import Estimate, summarize
+from bench.results.stats import Estimate, curve_window, summarize
 from bench.results.tables import (
     DEFAULT_VARIANT,
     EMBODIMENTS,
@@ -179,7 +179,8 @@ def plot_learning_curves(
     A column per embodiment, a row per rate. Each line is one ``dexh2r`` training record of one
     budget (``run`` → its learning curve in ``curves``): solid for the default variant, dashed
     for an ablation, smoothed by a rolling mean over w = max(5, iterations / 10) iterations
-    (the window of ``converged_iteration``; partial windows at the start).
+    (:func:`~bench.results.stats.curve_window`, as ``converged_iteration``; partial windows at
+    the start).
 
     Returns:
         ``path``.
@@ -203,7 +204,7 @@ def plot_learning_curves(
     for j, embodiment in enumerate(embodiments):
         for record in where(records, embodiment=embodiment).itertuples():
             curve = curves[record.run]
-            window = min(len(curve), max(5, len(curve) // 10))
+            window = curve_window(len(curve))
             name = f"seed {record.seed}"
             for i, metric in enumerate(RATES):
                 axes[i][j].plot(

@@ -25,6 +25,12 @@ RATE_METRICS: Final = frozenset({"sr_grasp", "sr_follow"})
 """Metrics that are success rates (higher is better); the others are errors (lower is better)."""
 
 
+def curve_window(iterations: int, window: int | None = None) -> int:
+    """Rolling-mean window over a learning curve of ``iterations`` rows: ``window``, by default
+    w = max(5, iterations / 10), at most all of it."""
+    return min(iterations, window or max(5, iterations // 10))
+
+
 def bootstrap_ci(
     values: object,
     *,

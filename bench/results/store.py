@@ -182,6 +182,10 @@ class ResultsStore:
     def training_path(self, key: str) -> Path:
         return self.root / "training" / f"{key}.json"
 
+    def curves_path(self, key: str) -> Path:
+        """``training/<key>.csv``: the learning curves of run ``key``."""
+        return self.training_path(key).with_suffix(".csv")
+
     def has_training(self, key: str) -> bool:
         """A training record of run ``key`` is stored."""
         return self.training_path(key).is_file()
@@ -203,7 +207,7 @@ class ResultsStore:
         """
         curves = {}
         for key in keys:
-            path = self.root / "training" / f"{key}.csv"
+            path = self.curves_path(key)
             if not path.is_file():
                 continue
             try:
