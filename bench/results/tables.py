@@ -401,7 +401,7 @@ def table_ablation(
     hand = latex_escape(display_name(embodiment, EMBODIMENTS))
     on = latex_escape(display_name(split, SPLITS).lower())
     caption = (
-        rf"Ablation studies of the two stages ({hand}, {on}, {_budget_text(rows)}). "
+        rf"Ablation studies of the two stages ({hand}, {on}, {_budget_text(rows, per_row='variant')}). "
         rf"{_CELL_NOTE} {_BOLD_NOTE}"
         f"{_row_seeds_text(rows, 'variant', ABLATION_LABELS)}"
     )
@@ -433,7 +433,8 @@ def table_switching(
     hand = latex_escape(display_name(embodiment, EMBODIMENTS))
     on = latex_escape(display_name(split, SPLITS).lower())
     caption = (
-        rf"DexH2R with different switching steps ({hand}, {on}, {_budget_text(rows)}; "
+        rf"DexH2R with different switching steps ({hand}, {on}, "
+        rf"{_budget_text(rows, per_row='step')}; "
         rf"step {DEFAULT_SWITCH_STEP} is the default). {_CELL_NOTE} {_BOLD_NOTE}"
         f"{_row_seeds_text(rows, 'step', {k: f'step {k}' for k in steps})}"
     )
@@ -596,10 +597,16 @@ def _join_panels(panels: list[list[str]]) -> list[str]:
     return lines
 
 
-def _budget_text(rows: pd.DataFrame, noun: str = "episodes") -> str:
-    """``budget cpu, 48 episodes, seeds 0, 1`` for a caption."""
+def _budget_text(rows: pd.DataFrame, noun: str = "episodes", *, per_row: str = "") -> str:
+    """``budget cpu, 48 episodes, seeds 0, 1`` for a caption.
+
+    With ``per_row`` (the column whose groups are the table's rows) and rows of equal size,
+    the count is per row: ``budget cpu, 9 episodes per row, seed 0``.
+    """
     budget = latex_escape(str(rows["budget"].iloc[0]))
-    return f"budget {budget}, {len(rows)} {noun}, {_seed_list(rows['seed'].unique())}"
+    sizes = set(rows.groupby(per_row).size()) if per_row else set()
+    count = f"{sizes.pop()} {noun} per row" if len(sizes) == 1 else f"{len(rows)} {noun}"
+    return f"budget {budget}, {count}, {_seed_list(rows['seed'].unique())}"
 
 
 def _subset_text(rows: pd.DataFrame) -> str:

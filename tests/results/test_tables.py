@@ -499,6 +499,14 @@ def test_switching_compares_the_default_on_the_seeds_the_steps_ran(df):
     assert "Seeds per row: step 5: 0; step 15: 0, 1; step 25: 0, 1." in tex
 
 
+def test_study_captions_count_episodes_per_row_where_rows_are_equal(df):
+    # Each step's row has 2 episodes here (default on seed 0 only); in the full fixture the
+    # default has 4 and the steps 2 each, so the caption gives the total.
+    equal = table_switching(df[(df.variant != "default") | (df.seed == 0)])
+    assert "(LEAP Hand, seen objects, budget cpu, 2 episodes per row, seeds 0, 1;" in equal
+    assert "budget cpu, 8 episodes, seeds 0, 1;" in table_switching(df)
+
+
 def test_switching_rows_are_the_steps_in_order(df):
     rows = body_rows(table_switching(df))
     assert rows == [
