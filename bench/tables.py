@@ -19,6 +19,7 @@ from pathlib import Path
 from bench.errors import BenchError
 from bench.paths import REPO_ROOT
 from bench.results.figures import (
+    plot_ablation,
     plot_failures,
     plot_learning_curves,
     plot_success,
@@ -98,6 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     _produce(figures / "success.png", lambda path: plot_success(episodes, path, budget=budget))
     _produce(figures / "switching.png", lambda path: plot_switching(episodes, path, budget=budget))
     _produce(figures / "failures.png", lambda path: plot_failures(episodes, path, budget=budget))
+    _produce(figures / "ablation.png", lambda path: plot_ablation(episodes, path, budget=budget))
     _produce(
         figures / "learning_curves.png",
         lambda path: plot_learning_curves(training, curves, path, budget=budget),

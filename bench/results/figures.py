@@ -20,6 +20,8 @@ from matplotlib.figure import Figure
 from bench.results.schema import FAILURE_REASONS
 from bench.results.stats import Estimate, curve_window, summarize
 from bench.results.tables import (
+    ABLATION_LABELS,
+    ABLATION_VARIANTS,
     DEFAULT_VARIANT,
     EMBODIMENTS,
     METHODS,
@@ -28,6 +30,7 @@ from bench.results.tables import (
     display_name,
     one_budget,
     ordered,
+    select_ablation,
     select_default,
     select_switching,
     where,
@@ -55,38 +58,59 @@ def plot_success(
     embodiments = ordered(rows["embodiment"], EMBODIMENTS)
     methods = ordered(rows["method"], METHODS)
     fig, axes = _figure(len(splits), len(embodiments), (4.0, 3.2))
-    x = np.arange(len(methods))
-    width = 0.8 / len(RATES)
     for i, split in enumerate(splits):
         for j, embodiment in enumerate(embodiments):
-            ax = axes[i][j]
             groups = where(rows, split=split, embodiment=embodiment)
             estimates = [summarize(where(groups, method=m)) for m in methods]
-            for k, (metric, label) in enumerate(RATES.items()):
-                column = [e[metric] for e in estimates]
-                ax.bar(
-                    x + (k - (len(RATES) - 1) / 2) * width,
-                    [100 * e.value for e in column],
-                    width,
-                    yerr=_error_bars(column),
-                    capsize=3,
-                    label=label,
-                )
-            ax.set_xticks(x, method_labels(methods, estimates), rotation=30, ha="right")
-            ax.set_ylim(0, 100)
-            ax.set_title(f"{display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}")
-            ax.set_ylabel("success rate (%)")
+            names = [display_name(m, METHODS) for m in methods]
+            title = f"{display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}"
+            _rate_bars(axes[i][j], count_labels(names, estimates), estimates, title)
     axes[0][0].legend()
     return _save(fig, path)
 
 
-def method_labels(methods: list[str], estimates: list[dict[str, Estimate]]) -> list[str]:
-    """``"Position (99)"``: each method's name and episode count, ``"DexH2R (not run)"`` for
+def count_labels(names: list[str], estimates: list[dict[str, Estimate]]) -> list[str]:
+    """``"Position (99)"``: each bar group's name and episode count, ``"DexH2R (not run)"`` for
     none, so a missing bar is not read as 0 % and a 4-episode bar not as a 99-episode one."""
     return [
-        f"{display_name(m, METHODS)} ({e['sr_grasp'].n or 'not run'})"
-        for m, e in zip(methods, estimates, strict=True)
+        f"{name} ({e['sr_grasp'].n or 'not run'})" for name, e in zip(names, estimates, strict=True)
     ]
+
+
+def plot_ablation(
+    df: pd.DataFrame,
+    path: str | os.PathLike[str],
+    *,
+    embodiment: str = "leap_ur5e",
+    budget: str | None = None,
+) -> Path:
+    """Grouped bars of SR_grasp and SR_follow of ``dexh2r`` per component ablation (the rows of
+    ``table_ablation``); a panel per split that has ablation rows, each on the seeds its
+    ablations ran (:func:`bench.results.tables.select_ablation`).
+
+    Returns:
+        ``path``.
+
+    Raises:
+        TableDataError: no ablation rows on ``embodiment``.
+    """
+    studied = where(df, method="dexh2r", embodiment=embodiment, variant=ABLATION_VARIANTS)
+    splits = ordered(studied["split"], SPLITS)
+    if not splits:
+        raise TableDataError(
+            f"plot_ablation: no dexh2r rows with variants {', '.join(ABLATION_VARIANTS)} for "
+            f"embodiment {embodiment} in the results"
+        )
+    fig, axes = _figure(1, len(splits), (5.0, 3.4))
+    for j, split in enumerate(splits):
+        rows = select_ablation(df, embodiment, split, "plot_ablation", budget)
+        variants = [v for v in ABLATION_LABELS if v in set(rows["variant"])]
+        estimates = [summarize(where(rows, variant=v)) for v in variants]
+        names = [ABLATION_LABELS[v] for v in variants]
+        title = f"DexH2R, {display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}"
+        _rate_bars(axes[0][j], count_labels(names, estimates), estimates, title)
+    axes[0][0].legend()
+    return _save(fig, path)
 
 
 def plot_switching(
@@ -221,6 +245,28 @@ def plot_learning_curves(
             ax.set_title(display_name(embodiment, EMBODIMENTS))
             ax.legend(fontsize="small")
     return _save(fig, path)
+
+
+def _rate_bars(
+    ax: Axes, labels: list[str], estimates: list[dict[str, Estimate]], title: str
+) -> None:
+    """SR_grasp and SR_follow bars side by side per group, with their intervals as error bars."""
+    x = np.arange(len(labels))
+    width = 0.8 / len(RATES)
+    for k, (metric, label) in enumerate(RATES.items()):
+        column = [e[metric] for e in estimates]
+        ax.bar(
+            x + (k - (len(RATES) - 1) / 2) * width,
+            [100 * e.value for e in column],
+            width,
+            yerr=_error_bars(column),
+            capsize=3,
+            label=label,
+        )
+    ax.set_xticks(x, labels, rotation=30, ha="right")
+    ax.set_ylim(0, 100)
+    ax.set_title(title)
+    ax.set_ylabel("success rate (%)")
 
 
 def _figure(rows: int, cols: int, panel: tuple[float, float]) -> tuple[Figure, list[list[Axes]]]:

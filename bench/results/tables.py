@@ -85,6 +85,9 @@ ABLATIONS: Final = (
 ABLATION_LABELS: Final = {v: label for *_, labels in ABLATIONS for v, label in labels.items()}
 """Variant → row label over both ablation sub-tables, in table order."""
 
+ABLATION_VARIANTS: Final = tuple(v for v in ABLATION_LABELS if v != DEFAULT_VARIANT)
+"""The component-ablation variants, in table order."""
+
 PACKAGES: Final = r"\usepackage{amsmath,booktabs,multirow,makecell,graphicx,caption}"
 
 _CELL_NOTE: Final = (
@@ -200,6 +203,27 @@ def select_switching(
         )
     rows = one_budget(rows[rows["step"] >= 0], budget, caller, deciding=switched)
     return matched_seeds(rows, rows[rows["variant"] != DEFAULT_VARIANT])
+
+
+def select_ablation(
+    df: pd.DataFrame, embodiment: str, split: str, caller: str, budget: str | None = None
+) -> pd.DataFrame:
+    """The ``dexh2r`` rows of the component ablations (:data:`ABLATION_VARIANTS`) and of the
+    default, on the seeds of the ablation rows only (:func:`matched_seeds`).
+
+    Raises:
+        TableDataError: no row has an ablation variant.
+    """
+    rows = where(df, method="dexh2r", embodiment=embodiment, split=split)
+    studied = where(rows, variant=ABLATION_VARIANTS)
+    if studied.empty:
+        raise TableDataError(
+            f"{caller}: no dexh2r rows with variants {', '.join(ABLATION_VARIANTS)} for "
+            f"embodiment {embodiment}, split {split} in the results"
+        )
+    rows = where(rows, variant=[DEFAULT_VARIANT, *ABLATION_VARIANTS])
+    rows = one_budget(rows, budget, caller, deciding=studied)
+    return matched_seeds(rows, where(rows, variant=ABLATION_VARIANTS))
 
 
 def matched_seeds(rows: pd.DataFrame, studied: pd.DataFrame) -> pd.DataFrame:
@@ -373,18 +397,7 @@ def table_ablation(
     Raises:
         TableDataError: no row has one of the ablation variants.
     """
-    caller = "table_ablation"
-    ablations = [v for _, _, labels in ABLATIONS for v in labels if v != DEFAULT_VARIANT]
-    rows = where(df, method="dexh2r", embodiment=embodiment, split=split)
-    studied = where(rows, variant=ablations)
-    if studied.empty:
-        raise TableDataError(
-            f"{caller}: no dexh2r rows with variants {', '.join(ablations)} for embodiment "
-            f"{embodiment}, split {split} in the results"
-        )
-    rows = where(rows, variant=[DEFAULT_VARIANT, *ablations])
-    rows = one_budget(rows, budget, caller, deciding=studied)
-    rows = matched_seeds(rows, where(rows, variant=ablations))
+    rows = select_ablation(df, embodiment, split, "table_ablation", budget)
     groups = _summaries(rows, ["variant"])
     header = [_row(["Method", *METRIC_HEADERS.values()])]
     panels = []

@@ -20,7 +20,8 @@ from bench.paths import REPO_ROOT
 from bench.results import figures as figures_module
 from bench.results import tables as tables_module
 from bench.results.figures import (
-    method_labels,
+    count_labels,
+    plot_ablation,
     plot_failures,
     plot_learning_curves,
     plot_success,
@@ -31,7 +32,9 @@ from bench.results.schema import COLUMNS, TRAINING_COLUMNS
 from bench.results.stats import bootstrap_ci, summarize
 from bench.results.store import ResultsStore
 from bench.results.tables import (
+    METHODS,
     TableDataError,
+    display_name,
     latex_escape,
     table_ablation,
     table_objects,
@@ -645,7 +648,7 @@ def test_report_puts_ours_next_to_the_paper(df):
 
 
 def test_figures_are_png_files(df, tmp_path):
-    for plot in (plot_success, plot_switching, plot_failures):
+    for plot in (plot_success, plot_switching, plot_failures, plot_ablation):
         path = plot(df, tmp_path / f"{plot.__name__}.png")
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -655,11 +658,31 @@ def test_success_bars_are_labelled_with_their_episode_counts(df):
     groups = df[(df["embodiment"] == "allegro_gen3") & (df["split"] == "test_seen")]
     methods = ["position", "geort", "dexh2r"]
     estimates = [summarize(groups[groups["method"] == m]) for m in methods]
-    assert method_labels(methods, estimates) == [
+    names = [display_name(m, METHODS) for m in methods]
+    assert count_labels(names, estimates) == [
         "Position (1)",
         "GeoRT (not run)",
         "DexH2R (4)",
     ]
+
+
+def test_ablation_bars_are_the_table_rows_on_their_split(df, tmp_path, monkeypatch):
+    drawn = {}
+    monkeypatch.setattr(figures_module, "_save", lambda fig, path: drawn.setdefault("fig", fig))
+    plot_ablation(df, tmp_path / "x.png")
+    # only test_unseen has ablation rows: one panel, the variants in table order
+    (ax,) = drawn["fig"].axes
+    assert ax.get_title() == "DexH2R, LEAP Hand, Unseen objects"
+    labels = [tick.get_text() for tick in ax.get_xticklabels()]
+    assert labels == ["Ours (4)", "w/o data aug (2)", "w/o contacts (2)"]
+    heights = [patch.get_height() for patch in ax.patches]
+    assert heights == [50.0, 50.0, 100.0, 25.0, 0.0, 100.0]  # SR_grasp bars, then SR_follow
+    with pytest.raises(TableDataError) as error:
+        plot_ablation(df, tmp_path / "y.png", embodiment="allegro_gen3")
+    assert str(error.value) == (
+        "plot_ablation: no dexh2r rows with variants no_aug, no_prim, no_contact, "
+        "no_dense_reward for embodiment allegro_gen3 in the results"
+    )
 
 
 def curve(sr_follow: list[float]) -> pd.DataFrame:
@@ -738,6 +761,7 @@ def test_cli_writes_tables_report_and_figures(tmp_path, capsys):
         f"wrote {out}/figures/success.png",
         f"wrote {out}/figures/switching.png",
         f"wrote {out}/figures/failures.png",
+        f"wrote {out}/figures/ablation.png",
         f"skipped {out}/figures/learning_curves.png: plot_learning_curves: no dexh2r training "
         "records with learning curves in the results",
     ]
