@@ -6,10 +6,12 @@ clipped to [−1, 1]. The residual accumulates (x_t = q^p_t + δ_t, δ_t = δ_{t
 spread after t steps is about s·σ·√t. This script rolls out ``ResidualEnv`` (training
 demonstrations, the training resets and start noise) with μ = 0 for each σ and prints the
 training episodes' SR_grasp, SR_follow and reset reasons: the success rate that PPO's first
-iterations see. Each σ runs the same seeded sequence of tasks. Usage::
+iterations see. Each σ runs the same seeded sequence of tasks. With ``--no-primitives`` the
+environment is the no-prim ablation's (x_t = x_{t−1} + s·u_t from the home pose), the start
+of its training. Usage::
 
     python benchmarks/exploration_noise.py [--embodiment leap_ur5e] [--episodes 40]
-        [--log-std -inf -3 -2.5 -2]
+        [--log-std -3 -2.5 -2] [--no-primitives]
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ def main() -> None:
     parser.add_argument("--tasks", type=int, default=60, help="seeded subset of train tasks")
     parser.add_argument("--log-std", type=float, nargs="+", default=[-np.inf, -3.0, -2.5, -2.0])
     parser.add_argument("--collision", default="coacd", choices=("hull", "coacd"))
+    parser.add_argument(
+        "--no-primitives", action="store_true", help="the no_prim ablation's environment"
+    )
     args = parser.parse_args()
 
     scene_config = SceneConfig(collision=args.collision)
@@ -49,7 +54,8 @@ def main() -> None:
     tasks, _ = training_tasks(demos, scenes)
     print(
         f"{args.embodiment}: {args.episodes} training episodes per σ over {len(tasks)} train "
-        f"tasks, collision={args.collision}, zero-mean residual u = σ·ε clipped to [-1, 1]\n"
+        f"tasks, collision={args.collision}, primitives={not args.no_primitives}, zero-mean "
+        "residual u = σ·ε clipped to [-1, 1]\n"
     )
     header = f"{'log_std':>8} {'σ':>7} {'SR_grasp':>9} {'SR_follow':>10} {'length':>7}  resets"
     print(header)
@@ -59,7 +65,7 @@ def main() -> None:
             0,
             embodiment=args.embodiment,
             tasks=tasks,
-            config=DexH2RConfig().residual(),
+            config=DexH2RConfig(primitives=not args.no_primitives).residual(),
             scene_config=scene_config,
             eval_config=EvalConfig(),
         )
