@@ -461,7 +461,8 @@ def table_time(
     """The paper's training-time table of ``dexh2r`` policies.
 
     a) per embodiment (variant ``default``); b) with and without primitive actions (variants
-    ``default`` and ``no_prim``) on ``embodiment``, left out without ``no_prim`` records.
+    ``default`` and ``no_prim``) on ``embodiment``, both on the seeds ``no_prim`` ran
+    (:func:`matched_seeds`), left out without ``no_prim`` records.
     Training time: mean of ``train_s`` over seeds, in hours with two decimals (``16.53h``);
     iterations to converge: mean of the known ``converged_iteration`` (``≥ 0``) over seeds,
     rounded, ``--`` when none is known.
@@ -492,8 +493,9 @@ def table_time(
                 tabular,
             )
         )
-    on_hand = where(rows, embodiment=embodiment)
-    if not where(on_hand, variant="no_prim").empty:
+    without = where(rows, embodiment=embodiment, variant="no_prim")
+    if not without.empty:
+        on_hand = matched_seeds(where(rows, embodiment=embodiment), without)
         labels = {DEFAULT_VARIANT: "w prim", "no_prim": "w/o prim"}
         block = [
             _row([label, *_time_cells(where(on_hand, variant=v))])
@@ -504,7 +506,8 @@ def table_time(
         hand = latex_escape(display_name(embodiment, EMBODIMENTS))
         panels.append(
             _minipage(
-                f"b) With ('w prim') and without ('w/o prim') primitive actions ({hand}).",
+                f"b) With ('w prim') and without ('w/o prim') primitive actions ({hand}, "
+                f"{_seed_list(without['seed'].unique())}).",
                 "table:timeb",
                 tabular,
             )

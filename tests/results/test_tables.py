@@ -551,10 +551,12 @@ def test_time_table_hours_and_iterations():
         ],
         [
             ["Policy", "Training Time", "Iterations for converge"],
-            ["w prim", "16.50h", "2550"],
+            # on the seed no_prim ran: LEAP default seed 0 only (16 h, 2500), not seeds 0-1
+            ["w prim", "16.00h", "2500"],
             ["w/o prim", "10.00h", "3000"],
         ],
     ]
+    assert "primitive actions (LEAP Hand, seed 0)." in tex
     assert tex.splitlines()[0] == "% 4 records of budget cpu"
 
 
