@@ -12,11 +12,16 @@ Position primitives), all with zero residual actions except the PPO row:
   start (scene builds and each task's first reference rollout included).
 
 Every env is warmed up first (:meth:`ResidualEnv.warm_up`: scenes and reference rollouts).
+The env measures take turns in ``--rounds`` rounds of ``--steps / --rounds`` steps each (the
+raw replay right after the single-env block it replays), so a slow spell of a shared machine
+hits every measure; each ratio is taken within a round, and the table gives the median rate,
+the median ratio and the range of the per-round ratios.
 
 Targets (issue "DexH2R"): vectorised ≥ 1.8× single; env overhead ≤ 15 % over raw physics
 (single env steps/s ≥ 0.85 × raw). Usage::
 
-    python benchmarks/train_speed.py [--embodiment leap_ur5e] [--steps 2000] [--ppo-steps 4096]
+    python benchmarks/train_speed.py [--embodiment leap_ur5e] [--steps 2000] [--rounds 3]
+        [--ppo-steps 4096]
 """
 
 from __future__ import annotations
@@ -28,10 +33,12 @@ import warnings
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
+from typing import Final
 
 import mujoco
 import numpy as np
 from omegaconf import OmegaConf
+from stable_baselines3.common.vec_env import VecEnv
 
 warnings.filterwarnings("ignore", message=".*DISPLAY.*")
 
@@ -47,9 +54,17 @@ from bench.policies.dexh2r import (  # noqa: E402
     shape_clouds,
     training_tasks,
 )
+from bench.policies.env import ResidualEnv  # noqa: E402
 from bench.policies.networks import DexH2RExtractor  # noqa: E402
 from bench.policies.training import make_vec_env, train_ppo  # noqa: E402
-from bench.scenes.table_top import SceneConfig, make_scene  # noqa: E402
+from bench.scenes.table_top import Scene, SceneConfig, make_scene  # noqa: E402
+
+WORKERS: Final = (2, 4)
+"""Worker counts of the vectorised measures."""
+
+
+Replay = list[tuple[str, tuple[np.ndarray, np.ndarray], np.ndarray]]
+"""Per env step: the object's name, the start state (qpos, qvel) and the servo targets."""
 
 
 def main() -> None:
@@ -58,6 +73,7 @@ def main() -> None:
     parser.add_argument("--demos", type=int, default=16)
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--ppo-steps", type=int, default=4096)
+    parser.add_argument("--rounds", type=int, default=3, help="turns of every measure")
     args = parser.parse_args()
 
     scene_config = SceneConfig()
@@ -80,48 +96,28 @@ def main() -> None:
         eval_config=eval_config,
     )
 
-    # single env, recording the servo targets of every step for the raw-physics replay
     env = make_env(0)
     env.warm_up()  # every task's scene and reference rollout, outside the timed loops
     env.reset()
-    replay: list[tuple[str, np.ndarray, np.ndarray]] = []
     zero = np.zeros(env.action_space.shape)
-    start = time.perf_counter()
-    for _ in range(args.steps):
-        episode = env._episode
-        before = (episode.scene.data.qpos.copy(), episode.scene.data.qvel.copy())
-        _, _, terminated, truncated, _ = env.step(zero)
-        replay.append((episode.scene.object_name, before, episode.targets.copy()))
-        if terminated or truncated:
-            env.reset()
-    single = args.steps / (time.perf_counter() - start)
-
-    # raw physics: the same states and targets, staged setpoints, mj_step only
-    elapsed = 0.0
-    for name, (qpos, qvel), targets in replay:
-        scene = scenes[name]
-        scene.data.qpos[:] = qpos
-        scene.data.qvel[:] = qvel
-        stages = scene.setpoints(scene.index.ctrl_map @ targets)
-        tick = time.perf_counter()
-        for ctrl, nstep in stages:
-            scene.data.ctrl[scene.index.actuator_ids] = ctrl
-            mujoco.mj_step(scene.model, scene.data, nstep=nstep)
-        elapsed += time.perf_counter() - tick
-    raw = len(replay) / elapsed
-
-    vectorised = {}
-    for workers in (2, 4):
-        venv = make_vec_env(make_env, workers, 0)
+    venvs = {workers: make_vec_env(make_env, workers, 0) for workers in WORKERS}
+    for workers, venv in venvs.items():
         venv.env_method("warm_up")
         venv.reset()
-        actions = np.zeros((workers, *env.action_space.shape))
         for _ in range(20):
-            venv.step(actions)
-        start = time.perf_counter()
-        for _ in range(args.steps // workers):
-            venv.step(actions)
-        vectorised[workers] = workers * (args.steps // workers) / (time.perf_counter() - start)
+            venv.step(np.zeros((workers, *env.action_space.shape)))
+
+    # the measures take turns, round after round, so that a slow spell of a shared machine
+    # hits all of them; the ratios are taken within each round
+    per_round = max(1, args.steps // args.rounds)
+    rates: dict[str, list[float]] = {name: [] for name in ("raw", "single", *map(str, WORKERS))}
+    for _ in range(args.rounds):
+        single, replay = single_env_rate(env, zero, per_round)
+        rates["single"].append(single)
+        rates["raw"].append(raw_physics_rate(scenes, replay))
+        for workers, venv in venvs.items():
+            rates[str(workers)].append(vectorised_rate(venv, workers, per_round))
+    for venv in venvs.values():
         venv.close()
 
     cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
@@ -148,17 +144,69 @@ def main() -> None:
         )
         ppo = args.ppo_steps / (time.perf_counter() - start)
 
-    print(f"\n{args.embodiment}, {len(tasks)} tasks, {len(CATALOG)} catalog objects")
-    print(f"{'measure':<48}{'steps/s':>10}{'ratio':>10}  baseline")
+    print(
+        f"\n{args.embodiment}, {len(tasks)} tasks, {len(CATALOG)} catalog objects, "
+        f"{args.rounds} rounds of {per_round} steps per measure"
+    )
+    print(f"{'measure':<48}{'steps/s':>9}{'ratio':>7}{'ratio range':>14}  baseline")
     rows = [
-        ("raw physics (mj_step x substeps)", raw, raw, "raw"),
-        ("single env (ResidualEnv.step)", single, raw, "raw; target >= 0.85"),
-        ("vectorised, 2 fork workers", vectorised[2], single, "single; target >= 1.8"),
-        ("vectorised, 4 fork workers", vectorised[4], single, "single; target >= 1.8"),
-        ("PPO end to end, startup included (cpu budget)", ppo, single, "single"),
+        ("raw physics (mj_step x substeps)", "raw", "raw", "raw"),
+        ("single env (ResidualEnv.step)", "single", "raw", "raw; target >= 0.85"),
+        *(
+            (f"vectorised, {w} fork workers", str(w), "single", "single; target >= 1.8")
+            for w in WORKERS
+        ),
     ]
-    for label, value, base, note in rows:
-        print(f"{label:<48}{value:>10.0f}{value / base:>10.2f}  {note}")
+    for label, name, base, note in rows:
+        ratios = np.array(rates[name]) / np.array(rates[base])
+        print(
+            f"{label:<48}{np.median(rates[name]):>9.0f}{np.median(ratios):>7.2f}"
+            f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  {note}"
+        )
+    single = float(np.median(rates["single"]))
+    label = "PPO end to end, startup included (cpu budget)"
+    print(f"{label:<48}{ppo:>9.0f}{ppo / single:>7.2f}{'':>14}  single (median)")
+
+
+def single_env_rate(env: ResidualEnv, action: np.ndarray, steps: int) -> tuple[float, Replay]:
+    """Steps/s of ``env.step(action)`` in this process, and the steps for
+    :func:`raw_physics_rate`."""
+    replay = []
+    start = time.perf_counter()
+    for _ in range(steps):
+        episode = env._episode
+        before = (episode.scene.data.qpos.copy(), episode.scene.data.qvel.copy())
+        _, _, terminated, truncated, _ = env.step(action)
+        replay.append((episode.scene.object_name, before, episode.targets.copy()))
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start), replay
+
+
+def raw_physics_rate(scenes: dict[str, Scene], replay: Replay) -> float:
+    """Steps/s of the staged ``mj_step`` calls alone, from the same states and targets, on
+    ``scenes`` (copies of the env's, so that its episodes are left as they are)."""
+    elapsed = 0.0
+    for name, (qpos, qvel), targets in replay:
+        scene = scenes[name]
+        scene.data.qpos[:] = qpos
+        scene.data.qvel[:] = qvel
+        stages = scene.setpoints(scene.index.ctrl_map @ targets)
+        tick = time.perf_counter()
+        for ctrl, nstep in stages:
+            scene.data.ctrl[scene.index.actuator_ids] = ctrl
+            mujoco.mj_step(scene.model, scene.data, nstep=nstep)
+        elapsed += time.perf_counter() - tick
+    return len(replay) / elapsed
+
+
+def vectorised_rate(venv: VecEnv, workers: int, steps: int) -> float:
+    """Env steps/s of ``venv`` (``workers`` lockstep workers, zero actions), ``steps`` in all."""
+    actions = np.zeros((workers, *venv.action_space.shape))
+    start = time.perf_counter()
+    for _ in range(steps // workers):
+        venv.step(actions)
+    return workers * (steps // workers) / (time.perf_counter() - start)
 
 
 if __name__ == "__main__":
