@@ -104,7 +104,8 @@ def plot_ablation(
     fig, axes = _figure(1, len(splits), (5.0, 3.4))
     for j, split in enumerate(splits):
         rows = select_ablation(df, embodiment, split, "plot_ablation", budget)
-        variants = [v for v in ABLATION_LABELS if v in set(rows["variant"])]
+        present = set(rows["variant"])
+        variants = [v for v in ABLATION_LABELS if v in present]
         estimates = [summarize(where(rows, variant=v)) for v in variants]
         names = [ABLATION_LABELS[v] for v in variants]
         title = f"DexH2R, {display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}"

@@ -414,7 +414,8 @@ def table_ablation(
     hand = latex_escape(display_name(embodiment, EMBODIMENTS))
     on = latex_escape(display_name(split, SPLITS).lower())
     caption = (
-        rf"Ablation studies of the two stages ({hand}, {on}, {_budget_text(rows, per_row='variant')}). "
+        rf"Ablation studies of the two stages ({hand}, {on}, "
+        rf"{_budget_text(rows, per_row='variant')}). "
         rf"{_CELL_NOTE} {_BOLD_NOTE}"
         f"{_row_seeds_text(rows, 'variant', ABLATION_LABELS)}"
     )
