@@ -9,7 +9,11 @@ Position primitives), all with zero residual actions except the PPO row:
 - vectorised: ``SubprocVecEnv`` of 2 and of 4 ``fork`` workers on the 2 cores (lockstep
   workers wait for the slowest step, whose cost varies with contact; 4 keep both cores busy);
 - PPO: ``train_ppo`` at the cpu budget's settings, env steps per second of wall time from the
-  start (scene builds and each task's first reference rollout included).
+  start (scene builds and each task's first reference rollout included), in a child process
+  per run: with libgomp's default wait policy (idle OpenMP threads spin a while before they
+  sleep; OMP_WAIT_POLICY unset, and the child loads torch before bench) and with
+  ``OMP_WAIT_POLICY=PASSIVE`` (what importing bench sets), the two taking turns
+  ``--ppo-rounds`` times. The same seed gives bit-identical policies under both.
 
 Every env is warmed up first (:meth:`ResidualEnv.warm_up`: scenes and reference rollouts).
 The env measures take turns in ``--rounds`` rounds of ``--steps / --rounds`` steps each (the
@@ -21,12 +25,15 @@ Targets (issue "DexH2R"): vectorised ≥ 1.8× single; env overhead ≤ 15 % ove
 (single env steps/s ≥ 0.85 × raw). Usage::
 
     python benchmarks/train_speed.py [--embodiment leap_ur5e] [--steps 2000] [--rounds 3]
-        [--ppo-steps 4096]
+        [--ppo-steps 4096] [--ppo-rounds 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -62,6 +69,19 @@ from bench.scenes.table_top import Scene, SceneConfig, make_scene  # noqa: E402
 WORKERS: Final = (2, 4)
 """Worker counts of the vectorised measures."""
 
+WAIT_POLICIES: Final = {
+    "libgomp default (spin, then sleep)": None,
+    "OMP_WAIT_POLICY=PASSIVE": "PASSIVE",
+}
+"""The PPO measure's OpenMP wait policies: label -> OMP_WAIT_POLICY (None: unset)."""
+
+CHILD: Final = (
+    "import runpy, sys, torch; sys.argv = sys.argv[1:]; "
+    "runpy.run_path(sys.argv[0], run_name='__main__')"
+)
+"""``python -c`` code that runs this script with torch loaded first, so that libgomp sees the
+child's own OMP_WAIT_POLICY (bench, imported first, would set PASSIVE where it is unset)."""
+
 
 Replay = list[tuple[str, tuple[np.ndarray, np.ndarray], np.ndarray]]
 """Per env step: the object's name, the start state (qpos, qvel) and the servo targets."""
@@ -73,29 +93,22 @@ def main() -> None:
     parser.add_argument("--demos", type=int, default=16)
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--ppo-steps", type=int, default=4096)
-    parser.add_argument("--rounds", type=int, default=3, help="turns of every measure")
+    parser.add_argument("--rounds", type=int, default=3, help="turns of every env measure")
+    parser.add_argument("--ppo-rounds", type=int, default=2, help="turns of each wait policy")
+    parser.add_argument("--ppo-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
 
-    scene_config = SceneConfig()
-    eval_config = EvalConfig()
-    demos = list(prepare_data(args.embodiment, DataConfig()).train)
-    rng = np.random.default_rng(0)
-    demos = [demos[i] for i in sorted(rng.choice(len(demos), args.demos, replace=False))]
-    scenes = {
-        n: make_scene(args.embodiment, n, config=scene_config)
-        for n in sorted({d.object_name for d in demos})
-    }
-    tasks, _ = training_tasks(demos, scenes)
-    residual = DexH2RConfig().residual()
-    make_env = partial(
-        _make_env,
-        embodiment=args.embodiment,
-        tasks=tasks,
-        config=residual,
-        scene_config=scene_config,
-        eval_config=eval_config,
-    )
+    if args.ppo_only:  # a child of ppo_rate: its rate on the last line
+        scenes, _, make_env = training_setup(args.embodiment, args.demos)
+        print(ppo_steps_per_s(scenes, make_env, args.ppo_steps))
+        return
+    # PPO first, in child processes, while this one holds no data
+    ppo: dict[str, list[float]] = {label: [] for label in WAIT_POLICIES}
+    for _ in range(args.ppo_rounds):
+        for label, policy in WAIT_POLICIES.items():
+            ppo[label].append(ppo_rate(args, policy))
 
+    scenes, tasks, make_env = training_setup(args.embodiment, args.demos)
     env = make_env(0)
     env.warm_up()  # every task's scene and reference rollout, outside the timed loops
     env.reset()
@@ -120,30 +133,6 @@ def main() -> None:
     for venv in venvs.values():
         venv.close()
 
-    cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
-    training = replace(
-        dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r"),
-        total_steps=args.ppo_steps,
-        checkpoint_every=10**6,
-    )
-    with tempfile.TemporaryDirectory() as folder:
-        start = time.perf_counter()
-        train_ppo(
-            Path(folder),
-            make_env,
-            training,
-            seed=0,
-            policy_kwargs={
-                "features_extractor_class": DexH2RExtractor,
-                "features_extractor_kwargs": {
-                    "point_clouds": shape_clouds(next(iter(scenes.values())).object_scale)
-                },
-            },
-            title="ppo",
-            progress=False,
-        )
-        ppo = args.ppo_steps / (time.perf_counter() - start)
-
     print(
         f"\n{args.embodiment}, {len(tasks)} tasks, {len(CATALOG)} catalog objects, "
         f"{args.rounds} rounds of {per_round} steps per measure"
@@ -164,8 +153,79 @@ def main() -> None:
             f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  {note}"
         )
     single = float(np.median(rates["single"]))
-    label = "PPO end to end, startup included (cpu budget)"
-    print(f"{label:<48}{ppo:>9.0f}{ppo / single:>7.2f}{'':>14}  single (median)")
+    spinning = np.array(next(iter(ppo.values())))
+    print(f"PPO end to end, startup included (cpu budget; --ppo-steps {args.ppo_steps}):")
+    for label, runs in ppo.items():
+        ratios = np.array(runs) / spinning
+        print(
+            f"  {label:<46}{np.median(runs):>9.0f}{np.median(ratios):>7.2f}"
+            f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  libgomp default "
+            f"({np.median(runs) / single:.2f} x single env)"
+        )
+
+
+def training_setup(
+    embodiment: str, num_demos: int
+) -> tuple[dict[str, Scene], list, partial[ResidualEnv]]:
+    """``num_demos`` train demonstrations (a fixed draw): their scenes, tasks and env factory."""
+    scene_config = SceneConfig()
+    demos = list(prepare_data(embodiment, DataConfig()).train)
+    rng = np.random.default_rng(0)
+    demos = [demos[i] for i in sorted(rng.choice(len(demos), num_demos, replace=False))]
+    scenes = {
+        n: make_scene(embodiment, n, config=scene_config)
+        for n in sorted({d.object_name for d in demos})
+    }
+    tasks, _ = training_tasks(demos, scenes)
+    make_env = partial(
+        _make_env,
+        embodiment=embodiment,
+        tasks=tasks,
+        config=DexH2RConfig().residual(),
+        scene_config=scene_config,
+        eval_config=EvalConfig(),
+    )
+    return scenes, tasks, make_env
+
+
+def ppo_steps_per_s(scenes: dict[str, Scene], make_env: partial[ResidualEnv], steps: int) -> float:
+    """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings (PPO
+    rounds them up to whole rollouts of n_steps × n_envs; the rate counts the steps it ran)."""
+    cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
+    training = replace(
+        dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r"),
+        total_steps=steps,
+        checkpoint_every=10**6,
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        summary = train_ppo(
+            Path(folder),
+            make_env,
+            training,
+            seed=0,
+            policy_kwargs={
+                "features_extractor_class": DexH2RExtractor,
+                "features_extractor_kwargs": {
+                    "point_clouds": shape_clouds(next(iter(scenes.values())).object_scale)
+                },
+            },
+            title="ppo",
+            progress=False,
+        )
+        return summary.env_steps / (time.perf_counter() - start)
+
+
+def ppo_rate(args: argparse.Namespace, wait_policy: str | None) -> float:
+    """:func:`ppo_steps_per_s` in a child process whose OMP_WAIT_POLICY is ``wait_policy``."""
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if wait_policy is not None:
+        env["OMP_WAIT_POLICY"] = wait_policy
+    command = [sys.executable, "-c", CHILD, __file__, "--ppo-only"]
+    command += ["--embodiment", args.embodiment, "--demos", str(args.demos)]
+    command += ["--ppo-steps", str(args.ppo_steps)]
+    child = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+    return float(child.stdout.split()[-1])
 
 
 def single_env_rate(env: ResidualEnv, action: np.ndarray, steps: int) -> tuple[float, Replay]:
