@@ -6,14 +6,17 @@ Position primitives), all with zero residual actions except the PPO row:
 - raw physics: ``mj_step`` × substeps on the scene's model, with the servo targets of the
   environment's steps replayed (no observation, reward or bookkeeping);
 - single env: ``ResidualEnv.step`` in this process (DummyVecEnv of 1);
-- vectorised: ``SubprocVecEnv`` of 2 and of 4 ``fork`` workers on the 2 cores (lockstep
-  workers wait for the slowest step, whose cost varies with contact; 4 keep both cores busy);
-- PPO: ``train_ppo`` at the cpu budget's settings, env steps per second of wall time from the
-  start (scene builds and each task's first reference rollout included), in a child process
-  per run: with libgomp's default wait policy (idle OpenMP threads spin a while before they
-  sleep; OMP_WAIT_POLICY unset, and the child loads torch before bench) and with
-  ``OMP_WAIT_POLICY=PASSIVE`` (what importing bench sets), the two taking turns
-  ``--ppo-rounds`` times. The same seed gives bit-identical policies under both.
+- vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
+  worker steps its group of envs in turn, and the workers wait for each other every step, so
+  a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
+  (one env per process, as ``SubprocVecEnv``), 4 in 2 and 8 in 2;
+- PPO: ``train_ppo`` at the cpu budget's settings (4 envs), env steps per second of wall time
+  from the start (scene builds and each task's first reference rollout included), in a child
+  process per run, the setups taking turns ``--ppo-rounds`` times: libgomp's default wait
+  policy (idle OpenMP threads spin a while before they sleep; OMP_WAIT_POLICY unset, and the
+  child loads torch before bench) with 4 workers; ``OMP_WAIT_POLICY=PASSIVE`` (what importing
+  bench sets) with 4 workers; and PASSIVE with 2 workers. Every run must train the same
+  policy (the sha256 of its weights is compared).
 
 Every env is warmed up first (:meth:`ResidualEnv.warm_up`: scenes and reference rollouts).
 The env measures take turns in ``--rounds`` rounds of ``--steps / --rounds`` steps each (the
@@ -31,12 +34,14 @@ Targets (issue "DexH2R"): vectorised ≥ 1.8× single; env overhead ≤ 15 % ove
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import subprocess
 import sys
 import tempfile
 import time
 import warnings
+import zipfile
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -66,14 +71,15 @@ from bench.policies.networks import DexH2RExtractor  # noqa: E402
 from bench.policies.training import make_vec_env, train_ppo  # noqa: E402
 from bench.scenes.table_top import Scene, SceneConfig, make_scene  # noqa: E402
 
-WORKERS: Final = (2, 4)
-"""Worker counts of the vectorised measures."""
+VECTORISED: Final = ((2, 2), (4, 4), (4, 2), (8, 2))
+"""The vectorised measures: (environments, worker processes)."""
 
-WAIT_POLICIES: Final = {
-    "libgomp default (spin, then sleep)": None,
-    "OMP_WAIT_POLICY=PASSIVE": "PASSIVE",
+PPO_SETUPS: Final = {
+    "libgomp default wait, 4 envs in 4 workers": (None, 4),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 4 workers": ("PASSIVE", 4),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 2 workers": ("PASSIVE", 2),
 }
-"""The PPO measure's OpenMP wait policies: label -> OMP_WAIT_POLICY (None: unset)."""
+"""The PPO measures: label -> (OMP_WAIT_POLICY, None: unset; worker processes)."""
 
 CHILD: Final = (
     "import runpy, sys, torch; sys.argv = sys.argv[1:]; "
@@ -95,41 +101,44 @@ def main() -> None:
     parser.add_argument("--ppo-steps", type=int, default=4096)
     parser.add_argument("--rounds", type=int, default=3, help="turns of every env measure")
     parser.add_argument("--ppo-rounds", type=int, default=2, help="turns of each wait policy")
-    parser.add_argument("--ppo-only", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--ppo-only", type=int, default=0, help=argparse.SUPPRESS)  # workers
     args = parser.parse_args()
 
     if args.ppo_only:  # a child of ppo_rate: its rate on the last line
         scenes, _, make_env = training_setup(args.embodiment, args.demos)
-        print(ppo_steps_per_s(scenes, make_env, args.ppo_steps))
+        print(*ppo_steps_per_s(scenes, make_env, args.ppo_steps, args.ppo_only))
         return
     # PPO first, in child processes, while this one holds no data
-    ppo: dict[str, list[float]] = {label: [] for label in WAIT_POLICIES}
+    ppo: dict[str, list[float]] = {label: [] for label in PPO_SETUPS}
+    digests = set()
     for _ in range(args.ppo_rounds):
-        for label, policy in WAIT_POLICIES.items():
-            ppo[label].append(ppo_rate(args, policy))
+        for label, (policy, workers) in PPO_SETUPS.items():
+            rate, digest = ppo_rate(args, policy, workers)
+            ppo[label].append(rate)
+            digests.add(digest)
 
     scenes, tasks, make_env = training_setup(args.embodiment, args.demos)
     env = make_env(0)
     env.warm_up()  # every task's scene and reference rollout, outside the timed loops
     env.reset()
     zero = np.zeros(env.action_space.shape)
-    venvs = {workers: make_vec_env(make_env, workers, 0) for workers in WORKERS}
-    for workers, venv in venvs.items():
+    venvs = {(n, w): make_vec_env(make_env, n, 0, w) for n, w in VECTORISED}
+    for venv in venvs.values():
         venv.env_method("warm_up")
         venv.reset()
         for _ in range(20):
-            venv.step(np.zeros((workers, *env.action_space.shape)))
+            venv.step(np.zeros((venv.num_envs, *env.action_space.shape)))
 
     # the measures take turns, round after round, so that a slow spell of a shared machine
     # hits all of them; the ratios are taken within each round
     per_round = max(1, args.steps // args.rounds)
-    rates: dict[str, list[float]] = {name: [] for name in ("raw", "single", *map(str, WORKERS))}
+    rates: dict[str, list[float]] = {name: [] for name in ("raw", "single", *map(str, VECTORISED))}
     for _ in range(args.rounds):
         single, replay = single_env_rate(env, zero, per_round)
         rates["single"].append(single)
         rates["raw"].append(raw_physics_rate(scenes, replay))
-        for workers, venv in venvs.items():
-            rates[str(workers)].append(vectorised_rate(venv, workers, per_round))
+        for setup, venv in venvs.items():
+            rates[str(setup)].append(vectorised_rate(venv, per_round))
     for venv in venvs.values():
         venv.close()
 
@@ -142,8 +151,8 @@ def main() -> None:
         ("raw physics (mj_step x substeps)", "raw", "raw", "raw"),
         ("single env (ResidualEnv.step)", "single", "raw", "raw; target >= 0.85"),
         *(
-            (f"vectorised, {w} fork workers", str(w), "single", "single; target >= 1.8")
-            for w in WORKERS
+            (f"vectorised, {n} envs in {w} workers", str((n, w)), "single", "single; target >= 1.8")
+            for n, w in VECTORISED
         ),
     ]
     for label, name, base, note in rows:
@@ -153,15 +162,17 @@ def main() -> None:
             f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  {note}"
         )
     single = float(np.median(rates["single"]))
-    spinning = np.array(next(iter(ppo.values())))
+    baseline = np.array(next(iter(ppo.values())))
     print(f"PPO end to end, startup included (cpu budget; --ppo-steps {args.ppo_steps}):")
     for label, runs in ppo.items():
-        ratios = np.array(runs) / spinning
+        ratios = np.array(runs) / baseline
         print(
             f"  {label:<46}{np.median(runs):>9.0f}{np.median(ratios):>7.2f}"
-            f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  libgomp default "
+            f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  the first "
             f"({np.median(runs) / single:.2f} x single env)"
         )
+    same = "yes" if len(digests) == 1 else f"no: {len(digests)} different"
+    print(f"  the same policy from every PPO run (sha256 of its weights): {same}")
 
 
 def training_setup(
@@ -188,14 +199,18 @@ def training_setup(
     return scenes, tasks, make_env
 
 
-def ppo_steps_per_s(scenes: dict[str, Scene], make_env: partial[ResidualEnv], steps: int) -> float:
-    """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings (PPO
-    rounds them up to whole rollouts of n_steps × n_envs; the rate counts the steps it ran)."""
+def ppo_steps_per_s(
+    scenes: dict[str, Scene], make_env: partial[ResidualEnv], steps: int, workers: int
+) -> tuple[float, str]:
+    """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings in
+    ``workers`` processes, and the sha256 of the trained weights. PPO rounds ``steps`` up to
+    whole rollouts of n_steps × n_envs; the rate counts the steps it ran."""
     cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
     training = replace(
         dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r"),
         total_steps=steps,
         checkpoint_every=10**6,
+        workers=workers,
     )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
@@ -213,19 +228,22 @@ def ppo_steps_per_s(scenes: dict[str, Scene], make_env: partial[ResidualEnv], st
             title="ppo",
             progress=False,
         )
-        return summary.env_steps / (time.perf_counter() - start)
+        rate = summary.env_steps / (time.perf_counter() - start)
+        with zipfile.ZipFile(Path(folder) / "policy.zip") as policy:
+            return rate, hashlib.sha256(policy.read("policy.pth")).hexdigest()
 
 
-def ppo_rate(args: argparse.Namespace, wait_policy: str | None) -> float:
+def ppo_rate(args: argparse.Namespace, wait_policy: str | None, workers: int) -> tuple[float, str]:
     """:func:`ppo_steps_per_s` in a child process whose OMP_WAIT_POLICY is ``wait_policy``."""
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
     if wait_policy is not None:
         env["OMP_WAIT_POLICY"] = wait_policy
-    command = [sys.executable, "-c", CHILD, __file__, "--ppo-only"]
+    command = [sys.executable, "-c", CHILD, __file__, "--ppo-only", str(workers)]
     command += ["--embodiment", args.embodiment, "--demos", str(args.demos)]
     command += ["--ppo-steps", str(args.ppo_steps)]
     child = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
-    return float(child.stdout.split()[-1])
+    rate, digest = child.stdout.split()[-2:]
+    return float(rate), digest
 
 
 def single_env_rate(env: ResidualEnv, action: np.ndarray, steps: int) -> tuple[float, Replay]:
@@ -260,13 +278,14 @@ def raw_physics_rate(scenes: dict[str, Scene], replay: Replay) -> float:
     return len(replay) / elapsed
 
 
-def vectorised_rate(venv: VecEnv, workers: int, steps: int) -> float:
-    """Env steps/s of ``venv`` (``workers`` lockstep workers, zero actions), ``steps`` in all."""
-    actions = np.zeros((workers, *venv.action_space.shape))
+def vectorised_rate(venv: VecEnv, steps: int) -> float:
+    """Env steps/s of ``venv`` (lockstep workers, zero actions), about ``steps`` in all."""
+    batches = max(1, steps // venv.num_envs)
+    actions = np.zeros((venv.num_envs, *venv.action_space.shape))
     start = time.perf_counter()
-    for _ in range(steps // workers):
+    for _ in range(batches):
         venv.step(actions)
-    return workers * (steps // workers) / (time.perf_counter() - start)
+    return venv.num_envs * batches / (time.perf_counter() - start)
 
 
 if __name__ == "__main__":

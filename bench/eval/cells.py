@@ -35,6 +35,7 @@ from bench.eval.task import build_task
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, prepare_data
 from bench.policies import POLICIES
+from bench.policies.training import result_settings
 from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import code_commit, machine, now_utc
 from bench.retargeters.kinematics import RobotKinematics
@@ -106,7 +107,8 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
             "name": setup.budget.name,
             "max_objects": setup.budget.max_objects,
             "max_per_object": setup.budget.max_per_object,
-            "training": setup.budget.training.get(cell.method),  # only this method's sizes
+            # only this method's sizes, without the speed-only settings
+            "training": result_settings(setup.budget.training.get(cell.method)),
         },
         "variant": setup.variant,
     }

@@ -44,6 +44,7 @@ from bench.policies.training import (
     is_finished,
     load_policy,
     load_summary,
+    result_settings,
     train_ppo,
 )
 from bench.retargeters.kinematics import RobotKinematics
@@ -203,7 +204,7 @@ def train_dexh2r(
         "version": TRAINING_VERSION,
         "embodiment_spec": repr(context.kinematics.spec),
         "method": asdict(config),
-        "training": asdict(training),
+        "training": result_settings(asdict(training)),
         "data": asdict(data_config),
         "scene": asdict(scene_config),
         "eval": asdict(eval_config),

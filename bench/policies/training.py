@@ -7,14 +7,15 @@ finished, their mean SR_grasp and SR_follow, unstable episodes and each reward t
 episode sum) and, at the end, ``policy.zip``, ``normalizer.pkl``, ``curves.png`` and
 ``summary.json``. A run interrupted after a checkpoint resumes from it.
 
-Environments run in parallel as ``SubprocVecEnv`` workers with the ``fork`` start method,
-the one that works inside Hydra's joblib (loky) workers (``research/harness.md``).
+Environments run in parallel in ``fork`` worker processes (:mod:`bench.policies.vec_env`), the
+start method that works inside Hydra's joblib (loky) workers (``research/harness.md``).
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import os
 import pickle
 import sys
 import time
@@ -32,9 +33,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
+from bench.policies.vec_env import GroupedSubprocVecEnv
 from bench.results.stats import curve_window
 from bench.results.store import code_commit, machine, now_utc
 
@@ -43,6 +45,16 @@ log = logging.getLogger(__name__)
 UNNORMALIZED_KEYS = ("object_index",)
 """State entries the observation normaliser leaves as they are (indices, not measurements)."""
 
+EXECUTION_FIELDS = ("workers",)
+"""PPO settings that change how fast a run trains, never its numbers (left out of its keys)."""
+
+
+def result_settings(training: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """A training config's entries without :data:`EXECUTION_FIELDS` (None stays None)."""
+    if training is None:
+        return None
+    return {k: v for k, v in training.items() if k not in EXECUTION_FIELDS}
+
 
 @dataclass(frozen=True, kw_only=True)
 class PPOConfig:
@@ -50,7 +62,11 @@ class PPOConfig:
 
     Attributes:
         total_steps: Environment steps to train for.
-        n_envs: Parallel environments (worker processes when > 1).
+        n_envs: Parallel environments (in worker processes when > 1).
+        workers: Worker processes for them (None: one per CPU core, at most n_envs); each
+            steps its group of environments in turn, so that ``budget=paper``'s 1024 fit in a
+            few processes. Speed only: the numbers do not depend on it, so it stays out of the
+            run and cell keys (:data:`EXECUTION_FIELDS`).
         n_steps: Steps per environment per iteration (the paper's horizon length, 32);
             the batch of an iteration is n_envs · n_steps (the paper's 32768).
         batch_size: Minibatch size of the gradient steps.
@@ -68,6 +84,7 @@ class PPOConfig:
 
     total_steps: int = 1_000_000
     n_envs: int = 2
+    workers: int | None = None
     n_steps: int = 512
     batch_size: int = 256
     n_epochs: int = 5
@@ -273,12 +290,18 @@ def save_checkpoint(run_dir: Path, model: PPO, rows: list[dict], wall_s: float) 
         (run_dir / f"{stem}.tmp.{suffix}").replace(run_dir / name)
 
 
-def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> VecEnv:
-    """``n_envs`` environments seeded ``seed, seed+1, …``: in ``fork`` workers when more than one."""
+def make_vec_env(
+    make_env: Callable[[int], gym.Env], n_envs: int, seed: int, workers: int | None = None
+) -> VecEnv:
+    """``n_envs`` environments seeded ``seed, seed+1, …``: in this process when one, else in
+    ``workers`` ``fork`` processes (default: one per CPU core, at most ``n_envs``). The numbers
+    do not depend on ``workers`` (:class:`~bench.policies.vec_env.GroupedSubprocVecEnv`)."""
     fns = [partial(make_env, seed + i) for i in range(n_envs)]
     if n_envs == 1:
         return DummyVecEnv(fns)
-    return SubprocVecEnv(fns, start_method="fork")
+    if workers is None:
+        workers = min(n_envs, os.cpu_count() or 1)
+    return GroupedSubprocVecEnv(fns, workers)
 
 
 def train_ppo(
@@ -303,7 +326,7 @@ def train_ppo(
     """
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
-    venv = make_vec_env(make_env, config.n_envs, seed)
+    venv = make_vec_env(make_env, config.n_envs, seed, config.workers)
     keys = [k for k in venv.observation_space.spaces if k not in UNNORMALIZED_KEYS]
     rows: list[dict] = []
     elapsed = 0.0

@@ -80,6 +80,7 @@ from bench.policies.training import (
     is_finished,
     load_policy,
     load_summary,
+    result_settings,
     train_ppo,
 )
 from bench.policies.vividex_rewards import MimicRewardConfig, MimicState, mimic_terms
@@ -454,7 +455,9 @@ def run_payload(
     seed: int,
 ) -> dict[str, Any]:
     """What a trajectory's policy depends on (its run key's input)."""
-    settings = {k: v for k, v in asdict(training).items() if k not in SUBSET_FIELDS}
+    settings = {
+        k: v for k, v in result_settings(asdict(training)).items() if k not in SUBSET_FIELDS
+    }
     return {
         "version": TRAINING_VERSION,
         "trajectory": task.demo.demo_id,

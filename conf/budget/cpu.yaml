@@ -5,8 +5,10 @@ max_objects: null
 max_per_object: 3
 training:
   # DexH2R: one residual policy per embodiment and seed, sized to train in about an hour on
-  # 2 cores. 4 fork workers, not 2: the workers' step times vary with contact, so 2 lockstep
-  # workers idle a quarter of the time (benchmarks/train_speed.py measures single, 2 and 4).
+  # 2 cores. 4 envs, not 2: step times vary with contact, so 2 lockstep envs idle a quarter of
+  # the time. They run in one worker process per core (PPOConfig.workers); the trainings in
+  # results/ ran one process per env, which trains the same policy at the same speed
+  # (benchmarks/train_speed.py measures both).
   dexh2r:
     total_steps: 300000
     n_envs: 4

@@ -117,6 +117,17 @@ def test_cell_keys_ignore_other_methods_config_and_training_budget():
     assert cell_key(cell_config(cell, changed)) != base
 
 
+def test_cell_keys_ignore_the_training_worker_count():
+    cell = Cell(embodiment="leap_ur5e", method="dexh2r", split="test_seen", seed=0)
+
+    def key(**training) -> str:
+        budget = BudgetConfig(name="cpu", training={"dexh2r": {"n_envs": 4, **training}})
+        return cell_key(cell_config(cell, Setup(data=FAST_DATA, scene=FAST_SCENE, budget=budget)))
+
+    assert key(workers=2) == key(workers=4) == key()
+    assert key(n_envs=2) != key()
+
+
 def test_task_is_raised_for_the_scaled_object_and_time_aligned():
     demo = prepare_data("leap_ur5e", FAST_DATA).test_unseen[0]
     scene = make_scene("leap_ur5e", demo.object_name, config=FAST_SCENE)

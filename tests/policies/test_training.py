@@ -10,7 +10,8 @@ from __future__ import annotations
 import json
 import os
 import pickle
-from dataclasses import replace
+import zipfile
+from dataclasses import asdict, replace
 from functools import partial
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from bench.policies.training import (
     converged_iteration,
     is_finished,
     load_summary,
+    result_settings,
     train_ppo,
 )
 from bench.results.schema import SCHEMA_VERSION
@@ -200,6 +202,18 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(tmp_path):
     assert curves["env_steps"].tolist() == [32, 64, 96, 128, 160, 192]
     assert summary.train_s >= first.train_s
     assert is_finished(tmp_path)
+
+
+def test_the_worker_count_changes_neither_the_numbers_nor_the_run_key(tmp_path):
+    config = replace(TINY, n_envs=4, total_steps=256, checkpoint_every=10)
+    runs = {w: train_tiny(tmp_path / str(w), replace(config, workers=w)) for w in (None, 2, 1)}
+    policies = {w: zipfile.ZipFile(tmp_path / str(w) / "policy.zip") for w in runs}
+    expected = policies[None].read("policy.pth")
+    assert all(policy.read("policy.pth") == expected for policy in policies.values())
+    curves = {w: pd.read_csv(tmp_path / str(w) / "curves.csv").drop(columns="wall_s") for w in runs}
+    assert all(frame.equals(curves[None]) for frame in curves.values())
+    assert result_settings(asdict(replace(config, workers=2))) == result_settings(asdict(config))
+    assert "workers" not in result_settings(asdict(config)) and result_settings(None) is None
 
 
 def test_a_finished_run_is_not_trained_further(tmp_path):

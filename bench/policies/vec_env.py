@@ -1,0 +1,213 @@
+"""Vectorised environments in fewer processes than environments.
+
+SB3's ``SubprocVecEnv`` runs one environment per process and steps them in lockstep, so each
+batch of steps waits for its slowest step. DexH2R's steps vary several-fold with contact
+(``benchmarks/train_speed.py``), and one environment per process leaves a core idle whenever
+the processes still stepping are fewer than the cores. :class:`GroupedSubprocVecEnv` gives
+each of ``workers`` processes a contiguous group of environments that it steps one after the
+other, with SB3's per-environment semantics (auto-reset on ``done``, the final observation
+in ``info["terminal_observation"]``, ``info["TimeLimit.truncated"]``), so that a process's
+batch time is a sum over its group and the variation averages out. For the same environment
+functions and seeds it returns exactly what ``SubprocVecEnv`` returns.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Sequence
+from itertools import pairwise
+from multiprocessing.connection import Connection
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.env_util import is_wrapped
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import (
+    CloudpickleWrapper,
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+)
+
+
+def env_groups(n_envs: int, workers: int) -> list[range]:
+    """Contiguous groups of env indices, one per worker, sizes differing by at most one."""
+    if not 1 <= workers <= n_envs:
+        raise ValueError(f"workers must be between 1 and n_envs = {n_envs}, got {workers}")
+    bounds = np.linspace(0, n_envs, workers + 1).round().astype(int)
+    return [range(int(start), int(stop)) for start, stop in pairwise(bounds)]
+
+
+def _step(
+    env: gym.Env, action: np.ndarray, reset_info: dict
+) -> tuple[Any, float, bool, dict, dict]:
+    """One SB3 VecEnv step of ``env``: ``(obs, reward, done, info, reset_info)``, where
+    ``reset_info`` is that of the env's latest reset (``SubprocVecEnv``'s workers do the same)."""
+    observation, reward, terminated, truncated, info = env.step(action)
+    done = terminated or truncated
+    info["TimeLimit.truncated"] = truncated and not terminated
+    if done:
+        info["terminal_observation"] = observation
+        observation, reset_info = env.reset()
+    return observation, reward, done, info, reset_info
+
+
+def _worker(remote: Connection, parent: Connection, env_fns: CloudpickleWrapper) -> None:
+    """Serves one group's commands: ``(command, data)`` in, the group's list of answers out."""
+    parent.close()
+    envs: list[gym.Env] = [make() for make in env_fns.var]
+    reset_infos: list[dict] = [{} for _ in envs]
+    while True:
+        try:
+            command, data = remote.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        if command == "step":
+            steps = [_step(*args) for args in zip(envs, data, reset_infos, strict=True)]
+            reset_infos = [step[-1] for step in steps]
+            remote.send(steps)
+        elif command == "reset":
+            answers = []
+            for env, (seed, options) in zip(envs, data, strict=True):
+                answers.append(env.reset(seed=seed, **({"options": options} if options else {})))
+            reset_infos = [info for _, info in answers]
+            remote.send(answers)
+        elif command == "env_method":
+            local, name, args, kwargs = data
+            remote.send([envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in local])
+        elif command == "get_attr":
+            local, name = data
+            try:
+                remote.send([envs[i].get_wrapper_attr(name) for i in local])
+            except AttributeError as error:  # re-raised by the parent (VecEnv.has_attr)
+                remote.send(error)
+        elif command == "set_attr":
+            local, name, value = data
+            remote.send([setattr(envs[i], name, value) for i in local])
+        elif command == "is_wrapped":
+            local, wrapper = data
+            remote.send([is_wrapped(envs[i], wrapper) for i in local])
+        elif command == "spaces":
+            remote.send((envs[0].observation_space, envs[0].action_space))
+        elif command == "close":
+            for env in envs:
+                env.close()
+            remote.close()
+            break
+        else:
+            raise NotImplementedError(f"unknown command '{command}'")
+
+
+def stack_observations(observations: Sequence[Any], space: spaces.Space) -> VecEnvObs:
+    """Per-env observations stacked along a new first axis (per key for a Dict space)."""
+    if isinstance(space, spaces.Dict):
+        return {key: np.stack([obs[key] for obs in observations]) for key in space.spaces}
+    return np.stack(observations)
+
+
+class GroupedSubprocVecEnv(VecEnv):
+    """``len(env_fns)`` environments in ``workers`` processes (:func:`env_groups`).
+
+    Args:
+        env_fns: Environment constructors, called in the worker processes.
+        workers: Processes; each steps its group of environments in turn.
+        start_method: ``multiprocessing`` start method (``fork`` works inside Hydra's
+            launchers, ``research/harness.md``).
+    """
+
+    def __init__(
+        self, env_fns: list[Callable[[], gym.Env]], workers: int, start_method: str = "fork"
+    ):
+        self.groups = env_groups(len(env_fns), workers)
+        context = mp.get_context(start_method)
+        self.remotes: list[Connection] = []
+        self.processes = []
+        for group in self.groups:
+            remote, work_remote = context.Pipe()
+            fns = CloudpickleWrapper([env_fns[i] for i in group])
+            process = context.Process(target=_worker, args=(work_remote, remote, fns), daemon=True)
+            process.start()
+            work_remote.close()
+            self.remotes.append(remote)
+            self.processes.append(process)
+        self.closed = False
+        self.waiting = False
+        self.remotes[0].send(("spaces", None))
+        observation_space, action_space = self.remotes[0].recv()
+        super().__init__(len(env_fns), observation_space, action_space)
+
+    def _gather(self) -> list[Any]:
+        """Every worker's answer list, concatenated in env order."""
+        return [answer for remote in self.remotes for answer in remote.recv()]
+
+    def step_async(self, actions: np.ndarray) -> None:
+        for remote, group in zip(self.remotes, self.groups, strict=True):
+            remote.send(("step", [actions[i] for i in group]))
+        self.waiting = True
+
+    def step_wait(self) -> VecEnvStepReturn:
+        results = self._gather()
+        self.waiting = False
+        obs, rewards, dones, infos, self.reset_infos = zip(*results, strict=True)
+        return (
+            stack_observations(obs, self.observation_space),
+            np.stack(rewards),
+            np.stack(dones),
+            list(infos),
+        )
+
+    def reset(self) -> VecEnvObs:
+        for remote, group in zip(self.remotes, self.groups, strict=True):
+            remote.send(("reset", [(self._seeds[i], self._options[i]) for i in group]))
+        obs, self.reset_infos = zip(*self._gather(), strict=True)
+        self._reset_seeds()
+        self._reset_options()
+        return stack_observations(obs, self.observation_space)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        if self.waiting:
+            self._gather()
+        for remote in self.remotes:
+            remote.send(("close", None))
+        for process in self.processes:
+            process.join()
+        for remote in self.remotes:
+            remote.close()
+        self.closed = True
+
+    def _ask(self, command: str, indices: VecEnvIndices, *data: Any) -> list[Any]:
+        """``command`` for the envs ``indices``, routed to their workers; answers in env order."""
+        wanted = list(self._get_indices(indices))
+        asked = []
+        for remote, group in zip(self.remotes, self.groups, strict=True):
+            members = [i for i in wanted if i in group]
+            if members:
+                remote.send((command, ([i - group.start for i in members], *data)))
+                asked.append((remote, members))
+        replies = [(members, remote.recv()) for remote, members in asked]  # all, then raise
+        answers = {}
+        for members, reply in replies:
+            if isinstance(reply, AttributeError):
+                raise reply
+            answers.update(zip(members, reply, strict=True))
+        return [answers[i] for i in wanted]
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs
+    ) -> list[Any]:
+        return self._ask("env_method", indices, method_name, method_args, method_kwargs)
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return self._ask("get_attr", indices, attr_name)
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        self._ask("set_attr", indices, attr_name, value)
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return self._ask("is_wrapped", indices, wrapper_class)
