@@ -6,6 +6,8 @@ Position primitives), all with zero residual actions except the PPO row:
 - raw physics: ``mj_step`` × substeps on the scene's model, with the servo targets of the
   environment's steps replayed (no observation, reward or bookkeeping);
 - single env: ``ResidualEnv.step`` in this process (DummyVecEnv of 1);
+- independent copies: 2 forked copies of the single env stepping on their own (no pipes, no
+  waiting for each other), the bound of the vectorised measures on 2 cores;
 - vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
   worker steps its group of envs in turn, and the workers wait for each other every step, so
   a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
@@ -35,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import multiprocessing as mp
 import os
 import subprocess
 import sys
@@ -132,11 +135,13 @@ def main() -> None:
     # the measures take turns, round after round, so that a slow spell of a shared machine
     # hits all of them; the ratios are taken within each round
     per_round = max(1, args.steps // args.rounds)
-    rates: dict[str, list[float]] = {name: [] for name in ("raw", "single", *map(str, VECTORISED))}
+    names = ("raw", "single", "independent", *map(str, VECTORISED))
+    rates: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(args.rounds):
         single, replay = single_env_rate(env, zero, per_round)
         rates["single"].append(single)
         rates["raw"].append(raw_physics_rate(scenes, replay))
+        rates["independent"].append(independent_rate(env, zero, per_round))
         for setup, venv in venvs.items():
             rates[str(setup)].append(vectorised_rate(venv, per_round))
     for venv in venvs.values():
@@ -150,6 +155,7 @@ def main() -> None:
     rows = [
         ("raw physics (mj_step x substeps)", "raw", "raw", "raw"),
         ("single env (ResidualEnv.step)", "single", "raw", "raw; target >= 0.85"),
+        ("2 env copies in 2 processes, no lockstep", "independent", "single", "single"),
         *(
             (f"vectorised, {n} envs in {w} workers", str((n, w)), "single", "single; target >= 1.8")
             for n, w in VECTORISED
@@ -276,6 +282,26 @@ def raw_physics_rate(scenes: dict[str, Scene], replay: Replay) -> float:
             mujoco.mj_step(scene.model, scene.data, nstep=nstep)
         elapsed += time.perf_counter() - tick
     return len(replay) / elapsed
+
+
+def independent_rate(env: ResidualEnv, action: np.ndarray, steps: int, copies: int = 2) -> float:
+    """Summed steps/s of ``copies`` forked copies of ``env``, each reset with its own seed and
+    stepped ``steps`` times on its own: no pipes and no waiting for each other, the bound that
+    lockstep workers approach."""
+    context = mp.get_context("fork")
+    queue = context.Queue()
+
+    def run(seed: int) -> None:
+        env.reset(seed=seed)
+        queue.put(single_env_rate(env, action, steps)[0])
+
+    processes = [context.Process(target=run, args=(seed,)) for seed in range(copies)]
+    for process in processes:
+        process.start()
+    total = sum(queue.get() for _ in processes)
+    for process in processes:
+        process.join()
+    return total
 
 
 def vectorised_rate(venv: VecEnv, steps: int) -> float:
