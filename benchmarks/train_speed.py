@@ -103,7 +103,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--ppo-steps", type=int, default=4096)
     parser.add_argument("--rounds", type=int, default=3, help="turns of every env measure")
-    parser.add_argument("--ppo-rounds", type=int, default=2, help="turns of each wait policy")
+    parser.add_argument("--ppo-rounds", type=int, default=2, help="turns of each PPO setup")
     parser.add_argument("--ppo-only", type=int, default=0, help=argparse.SUPPRESS)  # workers
     args = parser.parse_args()
 
