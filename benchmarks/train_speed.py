@@ -182,15 +182,17 @@ def main() -> None:
 
 
 def training_setup(
-    embodiment: str, num_demos: int
+    embodiment: str, num_demos: int | None
 ) -> tuple[dict[str, Scene], list, partial[ResidualEnv]]:
-    """``num_demos`` train demonstrations (a fixed draw): their scenes, tasks and env factory."""
+    """``num_demos`` train demonstrations (a fixed draw; None: all): their scenes, tasks and
+    env factory."""
     scene_config = SceneConfig()
     demos = list(prepare_data(embodiment, DataConfig()).train)
-    rng = np.random.default_rng(0)
-    demos = [demos[i] for i in sorted(rng.choice(len(demos), num_demos, replace=False))]
+    if num_demos is not None:
+        rng = np.random.default_rng(0)
+        demos = [demos[i] for i in sorted(rng.choice(len(demos), num_demos, replace=False))]
     scenes = {
-        n: make_scene(embodiment, n, config=scene_config)
+        n: make_scene(embodiment, n, config=scene_config, share_model=True)
         for n in sorted({d.object_name for d in demos})
     }
     tasks, _ = training_tasks(demos, scenes)

@@ -197,7 +197,7 @@ def run_cell(
         disable=not progress,
     )
     for object_name, group in groupby(demos, key=lambda d: d.object_name):
-        scene = make_scene(cell.embodiment, object_name, config=setup.scene)
+        scene = make_scene(cell.embodiment, object_name, config=setup.scene, share_model=True)
         kinematics = RobotKinematics(scene.model, scene.index, scene.spec)
         context = MethodContext(
             kinematics=kinematics,

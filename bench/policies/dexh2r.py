@@ -222,7 +222,7 @@ def train_dexh2r(
                 picks = sorted(rng.choice(len(demos), training.max_train_demos, replace=False))
                 demos = [demos[i] for i in picks]
             scenes = {
-                name: make_scene(embodiment, name, config=scene_config)
+                name: make_scene(embodiment, name, config=scene_config, share_model=True)
                 for name in sorted({d.object_name for d in demos})
             }
             tasks, excluded = training_tasks(demos, scenes)

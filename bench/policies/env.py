@@ -94,7 +94,9 @@ class ResidualEnv(gym.Env):
 
     def _scene(self, name: str) -> Scene:
         if name not in self._scenes:
-            self._scenes[name] = make_scene(self.embodiment, name, config=self.scene_config)
+            self._scenes[name] = make_scene(
+                self.embodiment, name, config=self.scene_config, share_model=True
+            )
         return self._scenes[name]
 
     def warm_up(self) -> None:

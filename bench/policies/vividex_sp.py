@@ -599,7 +599,7 @@ class StatePolicyController:
         """A scene of its own for the pre-grasp replay (the episode's scene is at its start)."""
         if object_name not in self._scenes:
             self._scenes[object_name] = make_scene(
-                self.embodiment, object_name, config=self.context.scene_config
+                self.embodiment, object_name, config=self.context.scene_config, share_model=True
             )
         return self._scenes[object_name]
 

@@ -7,6 +7,7 @@ joint targets for ``control_dt / timestep`` physics substeps.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Literal
 
@@ -185,6 +186,17 @@ _BAD_STATE_WARNING_ENUMS = (
 _BAD_STATE_WARNINGS = np.array([int(w) for w in _BAD_STATE_WARNING_ENUMS])
 
 
+def scale_hand_gains(model: mujoco.MjModel, index: RobotIndex, scale: float) -> None:
+    """Scales the hand servos' stiffness and damping by ``scale`` in place: kp → s·kp on the
+    actuators' gain and bias, and the hand joints' damping → s·damping (arm untouched)."""
+    if scale == 1.0:
+        return
+    hand_acts = [a for a in index.actuator_ids if model.actuator(a).name.startswith("arm/hand/")]
+    model.actuator_gainprm[hand_acts, 0] *= scale
+    model.actuator_biasprm[hand_acts, 1:3] *= scale
+    model.dof_damping[index.dof_adr[index.num_arm :]] *= scale
+
+
 class Scene:
     """A compiled scene with its state. Create with :func:`make_scene`.
 
@@ -194,6 +206,11 @@ class Scene:
         index: Robot joint, actuator, site and geom addresses.
         object_name, object_scale: The object and its scale.
         dt: Control period in seconds.
+
+    Args:
+        spec, object_name, object_pose, config: As for :func:`make_scene`.
+        model: The compiled model of another scene of the same spec, object and config, to
+            share instead of compiling one (its hand gains are already scaled).
     """
 
     def __init__(
@@ -202,6 +219,8 @@ class Scene:
         object_name: str,
         object_pose: np.ndarray | None = None,
         config: SceneConfig | None = None,
+        *,
+        model: mujoco.MjModel | None = None,
     ):
         self.config = config or SceneConfig()
         self.spec = spec
@@ -209,10 +228,14 @@ class Scene:
         self.object_scale = (
             spec.alpha if self.config.object_scale is None else self.config.object_scale
         )
-        root = build_scene_mjcf(spec, object_name, self.config)
-        self.model = compile_with_gravcomp(root)
+        if model is None:
+            model = compile_with_gravcomp(build_scene_mjcf(spec, object_name, self.config))
+            self.index = RobotIndex.from_model(model, spec)
+            scale_hand_gains(model, self.index, spec.hand_kp_scale)
+        else:
+            self.index = RobotIndex.from_model(model, spec)
+        self.model = model
         self.data = mujoco.MjData(self.model)
-        self.index = RobotIndex.from_model(self.model, spec)
         self._nsub = round(self.config.control_dt / self.config.timestep)
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
         free = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "object_free")
@@ -232,7 +255,6 @@ class Scene:
         self._robot_mask = np.isin(np.arange(self.model.ngeom), list(self.index.robot_geoms))
         self.home = self._home_qpos()
         self.initial_object_pose = self._resolve_object_pose(object_pose)
-        self._apply_gains()
         self.reset()
 
     @property
@@ -256,20 +278,6 @@ class Scene:
             self.index.lower,
             self.index.upper,
         )
-
-    def _apply_gains(self) -> None:
-        scale = self.spec.hand_kp_scale
-        if scale == 1.0:
-            return
-        hand_acts = [
-            a
-            for a in self.index.actuator_ids
-            if self.model.actuator(a).name.startswith("arm/hand/")
-        ]
-        self.model.actuator_gainprm[hand_acts, 0] *= scale
-        self.model.actuator_biasprm[hand_acts, 1:3] *= scale
-        hand_dofs = self.index.dof_adr[self.index.num_arm :]
-        self.model.dof_damping[hand_dofs] *= scale
 
     def _resolve_object_pose(self, pose: np.ndarray | None) -> np.ndarray:
         """(x, y, yaw): centre of mass at (x, y), resting upright; or a full (x, y, z, qw, qx, qy, qz) of the YCB frame."""
@@ -417,11 +425,20 @@ class Scene:
         )
 
 
+_SHARED_MODELS: weakref.WeakValueDictionary[tuple[str, str, SceneConfig], mujoco.MjModel] = (
+    weakref.WeakValueDictionary()
+)
+"""Compiled models of the live scenes made with ``share_model=True``, by (embodiment, object,
+config); an entry goes when its last scene does. Forked workers inherit the parent's."""
+
+
 def make_scene(
     embodiment: str,
     object: str,
     object_pose: np.ndarray | None = None,
     config: SceneConfig | None = None,
+    *,
+    share_model: bool = False,
 ) -> Scene:
     """Builds the scene of ``embodiment`` with ``object`` resting on the table.
 
@@ -431,7 +448,18 @@ def make_scene(
         object_pose: ``(x, y, yaw)`` resting on the table, or a full pose
             ``(x, y, z, qw, qx, qy, qz)`` of the YCB frame; None: the embodiment's default spot.
         config: Physics and layout; defaults to :class:`SceneConfig()`.
+        share_model: Reuse the compiled model of a live scene made with ``share_model=True``
+            for the same embodiment, object and config (in this process or, for a forked
+            worker, in its parent before the fork), with data of its own. The numbers are the
+            same; a model is ~70 MB (the robots' visual meshes), so environments that each keep
+            a scene per object share them. Don't modify a shared ``scene.model``.
     """
     spec = EMBODIMENTS.get(embodiment)
     object_spec(object)
-    return Scene(spec, object, object_pose, config)
+    config = config or SceneConfig()
+    if not share_model:
+        return Scene(spec, object, object_pose, config)
+    key = (embodiment, object, config)
+    scene = Scene(spec, object, object_pose, config, model=_SHARED_MODELS.get(key))
+    _SHARED_MODELS[key] = scene.model
+    return scene

@@ -1,6 +1,9 @@
-"""Scene API: object pose and keypoints, object scale, finger contacts, instability, determinism."""
+"""Scene API: object pose and keypoints, object scale, finger contacts, instability, determinism,
+shared models."""
 
 from __future__ import annotations
+
+import gc
 
 import mujoco
 import numpy as np
@@ -11,7 +14,7 @@ from bench.embodiments import EMBODIMENTS
 from bench.embodiments.compose import HAND_PREFIX
 from bench.errors import SimulationUnstableError
 from bench.objects import center_of_mass_offset, load_mesh, object_spec
-from bench.scenes import SceneConfig, make_scene
+from bench.scenes import SceneConfig, make_scene, table_top
 from bench.scenes.table_top import Scene
 
 HULL = SceneConfig(collision="hull")
@@ -321,19 +324,54 @@ def test_non_finite_state_raises(unstable_scene: Scene, where: str, warning: str
 # -- determinism ---------------------------------------------------------------------------------
 
 
+def _closing_trajectory(scene: Scene, steps: int = 15) -> np.ndarray:
+    """qpos after each of ``steps`` control steps closing the hand and turning the arm."""
+    hand = slice(scene.index.num_arm, None)
+    trajectory = []
+    for k in range(steps):
+        target = scene.home.copy()
+        target[hand] += 0.05 * k  # close the hand progressively
+        target[0] += 0.01 * k
+        scene.step(target)
+        trajectory.append(scene.data.qpos.copy())
+    return np.array(trajectory)
+
+
 def test_two_fresh_scenes_are_bit_identical():
-    runs = []
-    for _ in range(2):
-        scene = make_scene("leap_ur5e", CAN, config=HULL)
-        hand = slice(scene.index.num_arm, None)
-        trajectory = []
-        for k in range(15):
-            target = scene.home.copy()
-            target[hand] += 0.05 * k  # close the hand progressively
-            target[0] += 0.01 * k
-            scene.step(target)
-            trajectory.append(scene.data.qpos.copy())
-        runs.append(np.array(trajectory))
+    runs = [_closing_trajectory(make_scene("leap_ur5e", CAN, config=HULL)) for _ in range(2)]
     assert np.isfinite(runs[0]).all()
     assert np.abs(runs[0][-1] - runs[0][0]).max() > 0.1  # something actually moved
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_unshared_scenes_compile_models_of_their_own():
+    first, second = (make_scene("leap_ur5e", CAN, config=HULL) for _ in range(2))
+    assert first.model is not second.model
+
+
+@pytest.mark.parametrize("embodiment", ["leap_ur5e", "shadow_ur10e"])  # Shadow scales its gains
+def test_shared_model_scenes_step_on_their_own_data_as_fresh_scenes_do(embodiment: str):
+    fresh = make_scene(embodiment, CAN, config=HULL)
+    first = make_scene(embodiment, CAN, config=HULL, share_model=True)
+    second = make_scene(embodiment, CAN, config=HULL, share_model=True)
+    assert second.model is first.model and second.data is not first.data
+    assert make_scene(embodiment, BRICK, config=HULL, share_model=True).model is not first.model
+    other_config = SceneConfig(collision="hull", impratio=5.0)
+    assert make_scene(embodiment, CAN, config=other_config, share_model=True).model is not (
+        first.model
+    )
+    # hand gains scaled once, whoever compiled the model
+    np.testing.assert_array_equal(second.model.actuator_gainprm, fresh.model.actuator_gainprm)
+    np.testing.assert_array_equal(second.model.dof_damping, fresh.model.dof_damping)
+    expected = _closing_trajectory(fresh)
+    _closing_trajectory(first, steps=7)  # the other scene's state is its own
+    np.testing.assert_array_equal(_closing_trajectory(second), expected)
+
+
+def test_a_shared_model_goes_with_its_last_scene():
+    config = SceneConfig(collision="hull", impratio=7.0)  # a key no other test holds
+    scene = make_scene("leap_ur5e", CAN, config=config, share_model=True)
+    assert ("leap_ur5e", CAN, config) in table_top._SHARED_MODELS
+    del scene
+    gc.collect()
+    assert ("leap_ur5e", CAN, config) not in table_top._SHARED_MODELS
