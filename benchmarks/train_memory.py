@@ -1,19 +1,21 @@
 """Memory of DexH2R's vectorised training environments, with compiled scene models shared or not.
 
-Every training environment keeps a scene per object of its tasks, and a compiled scene model is
-~70 MB (nearly all of it the robots' visual meshes). With ``make_scene(share_model=True)``
-(what training and evaluation use) the scenes of one embodiment, object and config share one
-model: the parent's scenes, built before the workers fork, serve every environment in every
-worker, each with data of its own. The baseline is the behaviour without it: every scene
+Every training environment keeps a scene per object of its tasks, and a compiled scene model
+takes 20–74 MB (Allegro to LEAP, nearly all of it visual meshes). With
+``make_scene(share_model=True)`` (what training and evaluation use) the scenes of one
+embodiment, object and config share one model: the parent's scenes, built before the workers
+fork, serve every environment in every worker, each with data of its own. The baseline is the behaviour without it: every scene
 compiles a model of its own (``share_model`` made a no-op for the baseline runs).
 
 Each setup is measured in a fresh child process, one at a time: the training's scenes built in
-the parent (as ``dexh2r.train`` does) for all train demonstrations (or ``--demos``), then
-``make_vec_env(n_envs, workers)``, every env warmed up (:meth:`ResidualEnv.warm_up`: all its
-scenes and reference rollouts) and reset. Memory is the PSS (proportional set size: private
-pages plus a share of the shared ones, from ``/proc/PID/smaps_rollup``) summed over the parent
-and its workers; ``start s`` is the wall time from the first scene to the reset envs. Memory is
-deterministic; the table also checks that both runs give the same first observations.
+the parent (as ``dexh2r.train`` does) for the first train demonstration of every train object
+(memory grows with the objects, a compiled model each, not with the tasks; ``--demos N``: a
+draw of N instead), then ``make_vec_env(n_envs, workers)``, every env warmed up
+(:meth:`ResidualEnv.warm_up`: all its scenes and reference rollouts) and reset. Memory is the
+PSS (proportional set size: private pages plus a share of the shared ones, from
+``/proc/PID/smaps_rollup``) summed over the parent and its workers; ``start s`` is the wall
+time from the first scene to the reset envs. The table also checks that both runs give the
+same first observations.
 
 Usage: ``python benchmarks/train_memory.py [--embodiment leap_ur5e] [--demos N]
 [--setups 4x2 8x2]`` (``NxW``: N envs in W worker processes; ``4x2`` is the cpu budget's).
@@ -96,7 +98,9 @@ def run_child(args: argparse.Namespace, setup: str, shared: bool) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--embodiment", default="leap_ur5e")
-    parser.add_argument("--demos", type=int, default=None, help="train demonstrations (all)")
+    parser.add_argument(
+        "--demos", type=int, default=None, help="train demonstrations (one per object)"
+    )
     parser.add_argument("--setups", nargs="+", default=["4x2", "8x2"], metavar="NxW")
     parser.add_argument("--child", default=None, help=argparse.SUPPRESS)  # NxW
     parser.add_argument("--shared", action="store_true", help=argparse.SUPPRESS)

@@ -184,11 +184,13 @@ def main() -> None:
 def training_setup(
     embodiment: str, num_demos: int | None
 ) -> tuple[dict[str, Scene], list, partial[ResidualEnv]]:
-    """``num_demos`` train demonstrations (a fixed draw; None: all): their scenes, tasks and
-    env factory."""
+    """``num_demos`` train demonstrations (a fixed draw; None: the first of each object):
+    their scenes, tasks and env factory."""
     scene_config = SceneConfig()
     demos = list(prepare_data(embodiment, DataConfig()).train)
-    if num_demos is not None:
+    if num_demos is None:
+        demos = list({d.object_name: d for d in reversed(demos)}.values())
+    else:
         rng = np.random.default_rng(0)
         demos = [demos[i] for i in sorted(rng.choice(len(demos), num_demos, replace=False))]
     scenes = {

@@ -451,8 +451,8 @@ def make_scene(
         share_model: Reuse the compiled model of a live scene made with ``share_model=True``
             for the same embodiment, object and config (in this process or, for a forked
             worker, in its parent before the fork), with data of its own. The numbers are the
-            same; a model is ~70 MB (the robots' visual meshes), so environments that each keep
-            a scene per object share them. Don't modify a shared ``scene.model``.
+            same; a model takes 20–74 MB (Allegro to LEAP, mostly visual meshes), so envs that
+            keep a scene per object share them. Don't modify a shared ``scene.model``.
     """
     spec = EMBODIMENTS.get(embodiment)
     object_spec(object)
