@@ -228,13 +228,13 @@ class Scene:
         self.object_scale = (
             spec.alpha if self.config.object_scale is None else self.config.object_scale
         )
+        compiled = model is None
         if model is None:
             model = compile_with_gravcomp(build_scene_mjcf(spec, object_name, self.config))
-            self.index = RobotIndex.from_model(model, spec)
-            scale_hand_gains(model, self.index, spec.hand_kp_scale)
-        else:
-            self.index = RobotIndex.from_model(model, spec)
         self.model = model
+        self.index = RobotIndex.from_model(model, spec)
+        if compiled:  # a shared model has its gains scaled already
+            scale_hand_gains(model, self.index, spec.hand_kp_scale)
         self.data = mujoco.MjData(self.model)
         self._nsub = round(self.config.control_dt / self.config.timestep)
         self._object_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "object")
