@@ -2,7 +2,9 @@
 
 Retargeters evaluate the robot's keypoints ``f_k(q)`` (fingertips then middles, as the
 embodiment declares them) and their Jacobians ``J_k = ∂f_k/∂q`` with MuJoCo
-(``mj_kinematics`` + ``mj_comPos``, then ``mj_jacSite``), without stepping any physics.
+(``mj_kinematics``, then ``mj_comPos`` and ``mj_jacSite`` for Jacobians), without stepping any
+physics. ``mj_comPos`` runs only when a Jacobian is asked for at a new q: a Gauss-Newton line
+search evaluates f at several trial points and differentiates at one.
 """
 
 from __future__ import annotations
@@ -36,6 +38,10 @@ class RobotKinematics:
         self.spec = spec
         self.data = mujoco.MjData(model)
         self._qpos = as_slice(index.qpos_adr)
+        # views of the MjData buffers, made once: each attribute access builds a new array
+        self._qpos_view = self.data.qpos[self._qpos] if isinstance(self._qpos, slice) else None
+        self._site_xpos = self.data.site_xpos
+        self._com_current = False
         self._jac = np.zeros((3, model.nv))
         self._keypoint_jacs = np.zeros((len(index.keypoint_sites), 3, model.nv))
         self._keypoint_sites = [int(site) for site in index.keypoint_sites]
@@ -45,23 +51,34 @@ class RobotKinematics:
         return self.index.num_joints
 
     def set_q(self, q: np.ndarray) -> None:
-        """Puts the robot at joint angles ``q`` (arm then hand) and updates kinematics."""
-        self.data.qpos[self._qpos] = q
+        """Puts the robot at joint angles ``q`` (arm then hand) and updates its frames."""
+        if self._qpos_view is None:
+            self.data.qpos[self._qpos] = q
+        else:
+            self._qpos_view[:] = q
         mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_comPos(self.model, self.data)
+        self._com_current = False
+
+    def _update_com(self) -> None:
+        """``mj_comPos`` (subtree centres of mass, ``cdof``) at the current q, once per q."""
+        if not self._com_current:
+            mujoco.mj_comPos(self.model, self.data)
+            self._com_current = True
 
     def keypoints(self, q: np.ndarray) -> np.ndarray:
         """``f(q)``: robot keypoints (N, 3), fingertips then middles."""
         self.set_q(q)
-        return self.data.site_xpos[self.index.keypoint_sites]  # fancy indexing: a copy
+        return self._site_xpos[self.index.keypoint_sites]  # fancy indexing: a copy
 
     def site_jacobian(self, site: int) -> np.ndarray:
         """Position Jacobian (3, n) of ``site`` w.r.t. the robot joints, at the current q."""
+        self._update_com()
         mujoco.mj_jacSite(self.model, self.data, self._jac, None, site)
         return self._jac[:, self.index.dof_adr].copy()
 
     def keypoint_jacobians(self, joints: slice = slice(None)) -> np.ndarray:
         """``J(q)`` (N, 3, k) w.r.t. the k robot joints ``joints``, at the current q (last set)."""
+        self._update_com()
         for jac, site in zip(self._keypoint_jacs, self._keypoint_sites, strict=True):
             mujoco.mj_jacSite(self.model, self.data, jac, None, site)
         return self._keypoint_jacs[:, :, self.index.dof_adr[joints]]  # fancy indexing: a copy
