@@ -11,14 +11,16 @@ Position primitives), all with zero residual actions except the PPO row:
 - vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
   worker steps its group of envs in turn, and the workers wait for each other every step, so
   a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
-  (one env per process, as ``SubprocVecEnv``), 4 in 2 and 8 in 2;
+  (one env per process, as ``SubprocVecEnv``), 4 in 2 and 8 in 2; and n envs in this process
+  on w threads (``worker_kind="threads"``: a free thread takes the next env to step, MuJoCo
+  releasing the GIL in ``mj_step``): 2 on 2, 4 on 2 and 8 on 2;
 - PPO: ``train_ppo`` at the cpu budget's settings (4 envs), env steps per second of wall time
   from the start (scene builds and each task's first reference rollout included), in a child
   process per run, the setups taking turns ``--ppo-rounds`` times: libgomp's default wait
   policy (idle OpenMP threads spin a while before they sleep; OMP_WAIT_POLICY unset, and the
   child loads torch before bench) with 4 workers; ``OMP_WAIT_POLICY=PASSIVE`` (what importing
-  bench sets) with 4 workers; and PASSIVE with 2 workers. Every run must train the same
-  policy (the sha256 of its weights is compared).
+  bench sets) with 4 workers; PASSIVE with 2 workers; and PASSIVE with 2 threads. Every run
+  must train the same policy (the sha256 of its weights is compared).
 
 Every env is warmed up first (:meth:`ResidualEnv.warm_up`: scenes and reference rollouts).
 The env measures take turns in ``--rounds`` rounds of ``--steps / --rounds`` steps each (the
@@ -74,15 +76,24 @@ from bench.policies.networks import DexH2RExtractor  # noqa: E402
 from bench.policies.training import make_vec_env, train_ppo  # noqa: E402
 from bench.scenes.table_top import Scene, SceneConfig, make_scene  # noqa: E402
 
-VECTORISED: Final = ((2, 2), (4, 4), (4, 2), (8, 2))
-"""The vectorised measures: (environments, worker processes)."""
+VECTORISED: Final = (
+    (2, 2, "processes"),
+    (4, 4, "processes"),
+    (4, 2, "processes"),
+    (8, 2, "processes"),
+    (2, 2, "threads"),
+    (4, 2, "threads"),
+    (8, 2, "threads"),
+)
+"""The vectorised measures: (environments, workers, ``PPOConfig.worker_kind``)."""
 
 PPO_SETUPS: Final = {
-    "libgomp default wait, 4 envs in 4 workers": (None, 4),
-    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 4 workers": ("PASSIVE", 4),
-    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 2 workers": ("PASSIVE", 2),
+    "libgomp default wait, 4 envs in 4 workers": (None, 4, "processes"),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 4 workers": ("PASSIVE", 4, "processes"),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 2 workers": ("PASSIVE", 2, "processes"),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs on 2 threads": ("PASSIVE", 2, "threads"),
 }
-"""The PPO measures: label -> (OMP_WAIT_POLICY, None: unset; worker processes)."""
+"""The PPO measures: label -> (OMP_WAIT_POLICY, None: unset; workers; worker kind)."""
 
 CHILD: Final = (
     "import runpy, sys, torch; sys.argv = sys.argv[1:]; "
@@ -105,18 +116,19 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="turns of every env measure")
     parser.add_argument("--ppo-rounds", type=int, default=2, help="turns of each PPO setup")
     parser.add_argument("--ppo-only", type=int, default=0, help=argparse.SUPPRESS)  # workers
+    parser.add_argument("--ppo-kind", default="processes", help=argparse.SUPPRESS)
     args = parser.parse_args()
 
     if args.ppo_only:  # a child of ppo_rate: its rate on the last line
         scenes, _, make_env = training_setup(args.embodiment, args.demos)
-        print(*ppo_steps_per_s(scenes, make_env, args.ppo_steps, args.ppo_only))
+        print(*ppo_steps_per_s(scenes, make_env, args.ppo_steps, args.ppo_only, args.ppo_kind))
         return
     # PPO first, in child processes, while this one holds no data
     ppo: dict[str, list[float]] = {label: [] for label in PPO_SETUPS}
     digests = set()
     for _ in range(args.ppo_rounds):
-        for label, (policy, workers) in PPO_SETUPS.items():
-            rate, digest = ppo_rate(args, policy, workers)
+        for label, (policy, workers, kind) in PPO_SETUPS.items():
+            rate, digest = ppo_rate(args, policy, workers, kind)
             ppo[label].append(rate)
             digests.add(digest)
 
@@ -125,7 +137,7 @@ def main() -> None:
     env.warm_up()  # every task's scene and reference rollout, outside the timed loops
     env.reset()
     zero = np.zeros(env.action_space.shape)
-    venvs = {(n, w): make_vec_env(make_env, n, 0, w) for n, w in VECTORISED}
+    venvs = {(n, w, kind): make_vec_env(make_env, n, 0, w, kind) for n, w, kind in VECTORISED}
     for venv in venvs.values():
         venv.env_method("warm_up")
         venv.reset()
@@ -157,8 +169,13 @@ def main() -> None:
         ("single env (ResidualEnv.step)", "single", "raw", "raw; target >= 0.85"),
         ("2 env copies in 2 processes, no lockstep", "independent", "single", "single"),
         *(
-            (f"vectorised, {n} envs in {w} workers", str((n, w)), "single", "single; target >= 1.8")
-            for n, w in VECTORISED
+            (
+                f"vectorised, {n} envs {'in' if kind == 'processes' else 'on'} {w} {kind}",
+                str((n, w, kind)),
+                "single",
+                "single; target >= 1.8",
+            )
+            for n, w, kind in VECTORISED
         ),
     ]
     for label, name, base, note in rows:
@@ -210,10 +227,14 @@ def training_setup(
 
 
 def ppo_steps_per_s(
-    scenes: dict[str, Scene], make_env: partial[ResidualEnv], steps: int, workers: int
+    scenes: dict[str, Scene],
+    make_env: partial[ResidualEnv],
+    steps: int,
+    workers: int,
+    worker_kind: str,
 ) -> tuple[float, str]:
-    """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings in
-    ``workers`` processes, and the sha256 of the trained weights. PPO rounds ``steps`` up to
+    """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings on
+    ``workers`` processes or threads, and the sha256 of the trained weights. PPO rounds ``steps`` up to
     whole rollouts of n_steps × n_envs; the rate counts the steps it ran."""
     cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
     training = replace(
@@ -221,6 +242,7 @@ def ppo_steps_per_s(
         total_steps=steps,
         checkpoint_every=10**6,
         workers=workers,
+        worker_kind=worker_kind,
     )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
@@ -243,12 +265,15 @@ def ppo_steps_per_s(
             return rate, hashlib.sha256(policy.read("policy.pth")).hexdigest()
 
 
-def ppo_rate(args: argparse.Namespace, wait_policy: str | None, workers: int) -> tuple[float, str]:
+def ppo_rate(
+    args: argparse.Namespace, wait_policy: str | None, workers: int, worker_kind: str
+) -> tuple[float, str]:
     """:func:`ppo_steps_per_s` in a child process whose OMP_WAIT_POLICY is ``wait_policy``."""
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
     if wait_policy is not None:
         env["OMP_WAIT_POLICY"] = wait_policy
     command = [sys.executable, "-c", CHILD, __file__, "--ppo-only", str(workers)]
+    command += ["--ppo-kind", worker_kind]
     command += ["--embodiment", args.embodiment, "--demos", str(args.demos)]
     command += ["--ppo-steps", str(args.ppo_steps)]
     child = subprocess.run(command, env=env, capture_output=True, text=True, check=True)

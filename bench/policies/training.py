@@ -36,7 +36,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
-from bench.policies.vec_env import GroupedSubprocVecEnv
+from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv
 from bench.results.stats import curve_window
 from bench.results.store import code_commit, machine, now_utc
 
@@ -45,7 +45,7 @@ log = logging.getLogger(__name__)
 UNNORMALIZED_KEYS = ("object_index",)
 """State entries the observation normaliser leaves as they are (indices, not measurements)."""
 
-EXECUTION_FIELDS = ("workers",)
+EXECUTION_FIELDS = ("workers", "worker_kind")
 """PPO settings that change how fast a run trains, never its numbers (left out of its keys)."""
 
 
@@ -62,11 +62,14 @@ class PPOConfig:
 
     Attributes:
         total_steps: Environment steps to train for.
-        n_envs: Parallel environments (in worker processes when > 1).
-        workers: Worker processes for them (None: one per CPU core, at most n_envs); each
-            steps its group of environments in turn, so that ``budget=paper``'s 1024 fit in a
-            few processes. Speed only: the numbers do not depend on it, so it stays out of the
-            run and cell keys (:data:`EXECUTION_FIELDS`).
+        n_envs: Parallel environments (on workers when > 1).
+        workers: Workers stepping them (None: one per CPU core, at most n_envs), so that
+            ``budget=paper``'s 1024 fit in a few.
+        worker_kind: ``"processes"`` (fork workers, each stepping a fixed group of envs in
+            turn) or ``"threads"`` (every env in the training process, a pool of threads
+            taking the next env to step) (:mod:`bench.policies.vec_env`). ``workers`` and
+            ``worker_kind`` are speed only: the numbers do not depend on them, so they stay
+            out of the run and cell keys (:data:`EXECUTION_FIELDS`).
         n_steps: Steps per environment per iteration (the paper's horizon length, 32);
             the batch of an iteration is n_envs · n_steps (the paper's 32768).
         batch_size: Minibatch size of the gradient steps.
@@ -85,6 +88,7 @@ class PPOConfig:
     total_steps: int = 1_000_000
     n_envs: int = 2
     workers: int | None = None
+    worker_kind: str = "processes"
     n_steps: int = 512
     batch_size: int = 256
     n_epochs: int = 5
@@ -290,18 +294,28 @@ def save_checkpoint(run_dir: Path, model: PPO, rows: list[dict], wall_s: float) 
         (run_dir / f"{stem}.tmp.{suffix}").replace(run_dir / name)
 
 
+WORKER_KINDS = {"processes": GroupedSubprocVecEnv, "threads": ThreadedVecEnv}
+"""``PPOConfig.worker_kind`` -> the vectorised env class running the workers."""
+
+
 def make_vec_env(
-    make_env: Callable[[int], gym.Env], n_envs: int, seed: int, workers: int | None = None
+    make_env: Callable[[int], gym.Env],
+    n_envs: int,
+    seed: int,
+    workers: int | None = None,
+    worker_kind: str = "processes",
 ) -> VecEnv:
-    """``n_envs`` environments seeded ``seed, seed+1, …``: in this process when one, else in
-    ``workers`` ``fork`` processes (default: one per CPU core, at most ``n_envs``). The numbers
-    do not depend on ``workers`` (:class:`~bench.policies.vec_env.GroupedSubprocVecEnv`)."""
+    """``n_envs`` environments seeded ``seed, seed+1, …``: in this process when one, else on
+    ``workers`` ``fork`` processes or threads (``worker_kind``; default: one per CPU core, at
+    most ``n_envs``). The numbers depend on neither (:mod:`bench.policies.vec_env`)."""
+    if worker_kind not in WORKER_KINDS:
+        raise ValueError(f"unknown worker_kind '{worker_kind}'; valid: {', '.join(WORKER_KINDS)}")
     fns = [partial(make_env, seed + i) for i in range(n_envs)]
     if n_envs == 1:
         return DummyVecEnv(fns)
     if workers is None:
         workers = min(n_envs, os.cpu_count() or 1)
-    return GroupedSubprocVecEnv(fns, workers)
+    return WORKER_KINDS[worker_kind](fns, workers)
 
 
 def train_ppo(
@@ -326,7 +340,7 @@ def train_ppo(
     """
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
-    venv = make_vec_env(make_env, config.n_envs, seed, config.workers)
+    venv = make_vec_env(make_env, config.n_envs, seed, config.workers, config.worker_kind)
     keys = [k for k in venv.observation_space.spaces if k not in UNNORMALIZED_KEYS]
     rows: list[dict] = []
     elapsed = 0.0

@@ -1,4 +1,4 @@
-"""Vectorised environments in fewer processes than environments.
+"""Vectorised environments in fewer processes (or threads) than environments.
 
 SB3's ``SubprocVecEnv`` runs one environment per process and steps them in lockstep, so each
 batch of steps waits for its slowest step. DexH2R's steps vary several-fold with contact
@@ -9,12 +9,21 @@ other, with SB3's per-environment semantics (auto-reset on ``done``, the final o
 in ``info["terminal_observation"]``, ``info["TimeLimit.truncated"]``), so that a process's
 batch time is a sum over its group and the variation averages out. For the same environment
 functions and seeds it returns exactly what ``SubprocVecEnv`` returns.
+
+:class:`ThreadedVecEnv` keeps every environment in this process and steps them on a pool of
+``threads`` threads, each taking the next environment not yet stepped, so a batch waits for
+no fixed group: MuJoCo releases the GIL inside ``mj_step``, where a step spends most of its
+time, and the threads contend only for the Python around it (observation, reward,
+bookkeeping). No pipes, no pickling, one copy of every scene. It returns what
+:class:`GroupedSubprocVecEnv` returns, as long as the environments share no mutable state
+(ours share compiled models only, which stepping reads).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from itertools import pairwise
 from multiprocessing.connection import Connection
 from typing import Any
@@ -23,13 +32,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.env_util import is_wrapped
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import (
     CloudpickleWrapper,
     VecEnvIndices,
     VecEnvObs,
     VecEnvStepReturn,
 )
+
+StepAnswer = tuple[Any, float, bool, dict, dict]
+"""One env's answer to a step (:func:`_step`): ``(obs, reward, done, info, reset_info)``."""
 
 
 def env_groups(n_envs: int, workers: int) -> list[range]:
@@ -40,9 +52,7 @@ def env_groups(n_envs: int, workers: int) -> list[range]:
     return [range(int(start), int(stop)) for start, stop in pairwise(bounds)]
 
 
-def _step(
-    env: gym.Env, action: np.ndarray, reset_info: dict
-) -> tuple[Any, float, bool, dict, dict]:
+def _step(env: gym.Env, action: np.ndarray, reset_info: dict) -> StepAnswer:
     """One SB3 VecEnv step of ``env``: ``(obs, reward, done, info, reset_info)``, where
     ``reset_info`` is that of the env's latest reset (``SubprocVecEnv``'s workers do the same)."""
     observation, reward, terminated, truncated, info = env.step(action)
@@ -107,6 +117,16 @@ def stack_observations(observations: Sequence[Any], space: spaces.Space) -> VecE
     return np.stack(observations)
 
 
+def batch_steps(
+    answers: Sequence[StepAnswer], space: spaces.Space
+) -> tuple[VecEnvStepReturn, list]:
+    """The envs' step answers, in env order, as SB3's ``(obs, rewards, dones, infos)``, and
+    their reset infos."""
+    obs, rewards, dones, infos, reset_infos = zip(*answers, strict=True)
+    batch = (stack_observations(obs, space), np.stack(rewards), np.stack(dones), list(infos))
+    return batch, list(reset_infos)
+
+
 class GroupedSubprocVecEnv(VecEnv):
     """``len(env_fns)`` environments in ``workers`` processes (:func:`env_groups`).
 
@@ -148,15 +168,9 @@ class GroupedSubprocVecEnv(VecEnv):
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
-        results = self._gather()
+        batch, self.reset_infos = batch_steps(self._gather(), self.observation_space)
         self.waiting = False
-        obs, rewards, dones, infos, self.reset_infos = zip(*results, strict=True)
-        return (
-            stack_observations(obs, self.observation_space),
-            np.stack(rewards),
-            np.stack(dones),
-            list(infos),
-        )
+        return batch
 
     def reset(self) -> VecEnvObs:
         for remote, group in zip(self.remotes, self.groups, strict=True):
@@ -211,3 +225,56 @@ class GroupedSubprocVecEnv(VecEnv):
         self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
     ) -> list[bool]:
         return self._ask("is_wrapped", indices, wrapper_class)
+
+
+class ThreadedVecEnv(DummyVecEnv):
+    """``len(env_fns)`` environments in this process, stepped by ``threads`` threads.
+
+    Each step submits one task per environment to a thread pool, in env order; a free thread
+    takes the next one, so a slow step holds up one thread, not a fixed group. Resets, method
+    calls and attributes are ``DummyVecEnv``'s, in this thread.
+
+    Args:
+        env_fns: Environment constructors, called here, in order.
+        threads: Threads stepping them (MuJoCo releases the GIL in ``mj_step``).
+    """
+
+    def __init__(self, env_fns: list[Callable[[], gym.Env]], threads: int):
+        if not 1 <= threads <= len(env_fns):
+            raise ValueError(
+                f"threads must be between 1 and n_envs = {len(env_fns)}, got {threads}"
+            )
+        super().__init__(env_fns)
+        self.pool = ThreadPoolExecutor(threads, thread_name_prefix="env")
+        self.pending: list[Future[StepAnswer]] = []
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.pending = [
+            self.pool.submit(_step, env, action, reset_info)
+            for env, action, reset_info in zip(self.envs, actions, self.reset_infos, strict=True)
+        ]
+
+    def step_wait(self) -> VecEnvStepReturn:
+        answers = [future.result() for future in self.pending]
+        self.pending = []
+        batch, self.reset_infos = batch_steps(answers, self.observation_space)
+        return batch
+
+    def reset(self) -> VecEnvObs:
+        answers = [
+            env.reset(
+                seed=self._seeds[i], **({"options": self._options[i]} if self._options[i] else {})
+            )
+            for i, env in enumerate(self.envs)
+        ]
+        obs, reset_infos = zip(*answers, strict=True)
+        self.reset_infos = list(reset_infos)
+        self._reset_seeds()
+        self._reset_options()
+        return stack_observations(obs, self.observation_space)
+
+    def close(self) -> None:
+        for future in self.pending:
+            future.result()
+        self.pool.shutdown()
+        super().close()

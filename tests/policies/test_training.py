@@ -204,16 +204,38 @@ def test_an_interrupted_run_resumes_from_its_checkpoint(tmp_path):
     assert is_finished(tmp_path)
 
 
-def test_the_worker_count_changes_neither_the_numbers_nor_the_run_key(tmp_path):
+def test_the_workers_change_neither_the_numbers_nor_the_run_key(tmp_path):
     config = replace(TINY, n_envs=4, total_steps=256, checkpoint_every=10)
-    runs = {w: train_tiny(tmp_path / str(w), replace(config, workers=w)) for w in (None, 2, 1)}
-    policies = {w: zipfile.ZipFile(tmp_path / str(w) / "policy.zip") for w in runs}
-    expected = policies[None].read("policy.pth")
+    setups = [
+        (None, "processes"),
+        (2, "processes"),
+        (1, "processes"),
+        (2, "threads"),
+        (3, "threads"),
+    ]
+    runs = {
+        f"{w}-{kind}": train_tiny(
+            tmp_path / f"{w}-{kind}", replace(config, workers=w, worker_kind=kind)
+        )
+        for w, kind in setups
+    }
+    policies = {name: zipfile.ZipFile(tmp_path / name / "policy.zip") for name in runs}
+    expected = policies["None-processes"].read("policy.pth")
     assert all(policy.read("policy.pth") == expected for policy in policies.values())
-    curves = {w: pd.read_csv(tmp_path / str(w) / "curves.csv").drop(columns="wall_s") for w in runs}
-    assert all(frame.equals(curves[None]) for frame in curves.values())
-    assert result_settings(asdict(replace(config, workers=2))) == result_settings(asdict(config))
-    assert "workers" not in result_settings(asdict(config)) and result_settings(None) is None
+    curves = {
+        name: pd.read_csv(tmp_path / name / "curves.csv").drop(columns="wall_s") for name in runs
+    }
+    assert all(frame.equals(curves["None-processes"]) for frame in curves.values())
+    threaded = replace(config, workers=2, worker_kind="threads")
+    assert result_settings(asdict(threaded)) == result_settings(asdict(config))
+    assert not {"workers", "worker_kind"} & set(result_settings(asdict(config)))
+    assert result_settings(None) is None
+
+
+def test_an_unknown_worker_kind_names_the_valid_ones(tmp_path):
+    config = replace(TINY, n_envs=2, worker_kind="gpus")
+    with pytest.raises(ValueError, match="unknown worker_kind 'gpus'; valid: processes, threads"):
+        train_tiny(tmp_path, config)
 
 
 def test_a_finished_run_is_not_trained_further(tmp_path):

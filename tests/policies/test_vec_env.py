@@ -1,10 +1,12 @@
+from functools import partial
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
-from bench.policies.vec_env import GroupedSubprocVecEnv, env_groups
+from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv, env_groups
 
 
 class CountingEnv(gym.Env):
@@ -75,8 +77,24 @@ def test_grouped_env_returns_what_subproc_vec_env_returns(workers: int):
     assert_same(rollout(GroupedSubprocVecEnv(make_fns(5), workers)), expected)
 
 
-def test_grouped_env_routes_methods_and_attributes_to_their_envs():
-    venv = GroupedSubprocVecEnv(make_fns(5), workers=2)
+@pytest.mark.parametrize("threads", [1, 2, 5])
+def test_threaded_env_returns_what_subproc_vec_env_returns(threads: int):
+    expected = rollout(SubprocVecEnv(make_fns(5), start_method="fork"))
+    assert_same(rollout(ThreadedVecEnv(make_fns(5), threads)), expected)
+
+
+def test_threaded_env_refuses_more_threads_than_envs():
+    with pytest.raises(ValueError, match="threads must be between 1 and n_envs = 2, got 3"):
+        ThreadedVecEnv(make_fns(2), threads=3)
+
+
+@pytest.mark.parametrize(
+    "make_venv",
+    [partial(GroupedSubprocVecEnv, workers=2), partial(ThreadedVecEnv, threads=2)],
+    ids=["grouped", "threaded"],
+)
+def test_methods_and_attributes_reach_their_envs(make_venv):
+    venv = make_venv(make_fns(5))
     try:
         assert venv.env_method("scaled_offset", 2.0, indices=[4, 0, 2]) == [8.0, 0.0, 4.0]
         venv.set_attr("offset", 10, indices=[3])
