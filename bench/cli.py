@@ -4,7 +4,9 @@ The job evaluates ``method`` (a method, a method set or a list) on ``split`` for
 chosen embodiment and seed, stores one record per episode under ``results_dir`` (finished
 cells are reused), prints the summary table and saves it as ``summary.txt`` in the Hydra
 run folder. Exit status: 0 when every cell finished, 1 when a cell failed, 2 for a bad
-configuration (an unknown method, split or config key; the message lists the valid names).
+configuration: an unknown method, split or config key of ours (the message lists the valid
+names), or a config Hydra could not compose (an unknown group option or key; Hydra's message,
+then ours).
 Sweeps (``+sweep=...``, ``+ablation=...``, ``-m``) run one job per cell; see
 :mod:`bench.eval.sweep`.
 """
@@ -33,6 +35,7 @@ from bench.eval.job import (
     write_status,
 )
 from bench.eval.logger import log_job
+from bench.eval.sweep import SweepCallback
 from bench.paths import CONF_DIR
 from bench.results.store import ResultsStore
 
@@ -91,9 +94,31 @@ def run(cfg: DictConfig) -> int:
     return 1 if report.failed else 0
 
 
+def config_groups() -> list[str]:
+    """The config groups of ``python -m bench`` (the folders of ``conf/``)."""
+    return sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir())
+
+
+def main() -> None:
+    """Entry point of ``python -m bench``: :func:`hydra_main`, with exit status 2 where Hydra
+    stops at the config (it exits with 1, as a failed job does)."""
+    try:
+        hydra_main()
+    except SystemExit as exit_:
+        if exit_.code == 1 and not SweepCallback.composed:
+            print(
+                "error: bad configuration (Hydra's message above). Config groups: "
+                f"{', '.join(config_groups())}; "
+                "`python -m bench --cfg job` prints every key.",
+                file=sys.stderr,
+            )
+            sys.exit(2)
+        raise
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
-def main(cfg: DictConfig) -> None:
-    """Entry point of ``python -m bench``."""
+def hydra_main(cfg: DictConfig) -> None:
+    """Runs one job (a multirun's launcher calls it once per job)."""
     status = run(cfg)
     if status and HydraConfig.get().mode == RunMode.MULTIRUN:
         # sys.exit would end the whole sweep; an exception fails only this job

@@ -1,7 +1,7 @@
 """Hydra callback of the sweeps: names checked before any job starts, a summary at the end.
 
-``on_multirun_start`` collects every value a sweep gives to ``method``, ``split`` and
-``embodiment.name`` (from the command line and the sweep file's ``hydra.sweeper.params``)
+``on_multirun_start`` collects every value a sweep gives to ``method``, ``split``,
+``embodiment`` and ``embodiment.name`` (from the command line and the sweep file's ``hydra.sweeper.params``)
 and rejects an unknown one before the launcher starts a single job. ``on_multirun_end``
 reads the ``status.json`` each job wrote and prints one summary of all cells, failed and
 unavailable ones listed; it exits with status 1 when any cell failed (the jobs themselves
@@ -46,9 +46,20 @@ def sweep_values(config: DictConfig, key: str) -> list[Any]:
 
 
 class SweepCallback(Callback):
-    """Validates a sweep's names up front and prints its summary at the end."""
+    """Validates a sweep's names up front and prints its summary at the end.
+
+    ``composed`` turns true once Hydra has composed the config of a run or sweep (it calls
+    ``on_run_start`` or ``on_multirun_start`` then), so :func:`bench.cli.main` can tell a
+    config Hydra rejected from a job that failed.
+    """
+
+    composed = False
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        SweepCallback.composed = True
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        SweepCallback.composed = True
         try:
             for value in sweep_values(config, "method"):
                 resolve_methods(value)
@@ -56,6 +67,9 @@ class SweepCallback(Callback):
                 resolve_splits(value)
             for value in sweep_values(config, "embodiment.name"):
                 EMBODIMENTS.get(str(value))
+            for value in sweep_values(config, "embodiment"):  # the group's options
+                if isinstance(value, str):
+                    EMBODIMENTS.get(value)
         except BenchError as exc:
             # Hydra turns a callback's exception into a warning and goes on; SystemExit stops it.
             print(f"error: {exc}", file=sys.stderr, flush=True)

@@ -92,6 +92,24 @@ def test_bad_names_exit_2_before_any_cell(tmp_path, override, message):
     assert cell_files(tmp_path) == []
 
 
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("nosuchkey=1", "Key 'nosuchkey' is not in struct"),
+        ("embodiment=foo", "Could not find 'embodiment/foo'"),
+    ],
+)
+def test_a_config_hydra_rejects_exits_2_with_the_groups(tmp_path, override, message):
+    proc = run_bench(tmp_path, override)
+    assert proc.returncode == 2
+    assert message in proc.stderr
+    assert (
+        "error: bad configuration (Hydra's message above). Config groups: ablation, budget, "
+        in (proc.stderr)
+    )
+    assert cell_files(tmp_path) == []
+
+
 def test_joblib_multirun_and_its_summary(tmp_path):
     proc = run_bench(
         tmp_path,
@@ -124,16 +142,16 @@ def test_submitit_local_multirun(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("override", "status", "message"),
+    ("override", "message"),
     [
-        ("method=position,nope", 2, "error: Unknown method 'nope'"),
-        ("split=test_seen,nope", 2, "error: Unknown split 'nope'"),
-        ("embodiment=leap_ur5e,foo", 1, "Could not find 'embodiment/foo'"),  # Hydra lists them
+        ("method=position,nope", "error: Unknown method 'nope'"),
+        ("split=test_seen,nope", "error: Unknown split 'nope'"),
+        ("embodiment=leap_ur5e,foo", "error: Unknown embodiment 'foo'. Valid embodiment"),
     ],
 )
-def test_a_sweep_with_an_unknown_name_starts_no_job(tmp_path, override, status, message):
+def test_a_sweep_with_an_unknown_name_starts_no_job(tmp_path, override, message):
     proc = run_bench(tmp_path, "-m", override)
-    assert proc.returncode == status
+    assert proc.returncode == 2
     assert message in proc.stdout + proc.stderr
     assert "Launching" not in proc.stdout + proc.stderr
     assert cell_files(tmp_path) == []
