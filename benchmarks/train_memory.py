@@ -10,7 +10,7 @@ compiles a model of its own (``share_model`` made a no-op for the baseline runs)
 Each setup is measured in a fresh child process, one at a time: the training's scenes built in
 the parent (as ``dexh2r.train`` does) for the first train demonstration of every train object
 (memory grows with the objects, a compiled model each, not with the tasks; ``--demos N``: a
-draw of N instead), then ``make_vec_env(n_envs, workers)``, every env warmed up
+draw of N instead), then ``make_vec_env(n_envs, workers, worker_kind)``, every env warmed up
 (:meth:`ResidualEnv.warm_up`: all its scenes and reference rollouts) and reset. Memory is the
 PSS (proportional set size: private pages plus a share of the shared ones, from
 ``/proc/PID/smaps_rollup``) summed over the parent and its workers; ``start s`` is the wall
@@ -18,7 +18,8 @@ time from the first scene to the reset envs. The table also checks that both run
 same first observations.
 
 Usage: ``python benchmarks/train_memory.py [--embodiment leap_ur5e] [--demos N]
-[--setups 4x2 8x2]`` (``NxW``: N envs in W worker processes; ``4x2`` is the cpu budget's).
+[--setups 4x2 8x2 4x2t]`` (``NxW``: N envs in W worker processes, ``4x2`` the cpu budget's;
+``NxWt``: N envs in this process on W threads, ``worker_kind="threads"``).
 """
 
 from __future__ import annotations
@@ -59,17 +60,25 @@ def pss_mb(pid: int) -> float:
     raise RuntimeError(f"no Pss line in /proc/{pid}/smaps_rollup")
 
 
-def measure(embodiment: str, demos: int | None, n_envs: int, workers: int, shared: bool) -> dict:
+def parse_setup(setup: str) -> tuple[int, int, str]:
+    """``NxW`` (processes) or ``NxWt`` (threads) -> (envs, workers, worker kind)."""
+    kind = "threads" if setup.endswith("t") else "processes"
+    n_envs, workers = map(int, setup.removesuffix("t").split("x"))
+    return n_envs, workers, kind
+
+
+def measure(embodiment: str, demos: int | None, setup: str, shared: bool) -> dict:
     """PSS (MB) of the parent and its workers with every env warmed up, and the setup's facts."""
     if not shared:
         table_top._SHARED_MODELS = NeverShared()  # type: ignore[assignment]
     start = time.perf_counter()
     scenes, tasks, make_env = training_setup(embodiment, demos)
-    venv = make_vec_env(make_env, n_envs, seed=0, workers=workers)
+    n_envs, workers, kind = parse_setup(setup)
+    venv = make_vec_env(make_env, n_envs, seed=0, workers=workers, worker_kind=kind)
     venv.env_method("warm_up")
     observations = venv.reset()
     seconds = time.perf_counter() - start
-    pids = [os.getpid(), *(process.pid for process in venv.processes)]  # type: ignore[attr-defined]
+    pids = [os.getpid(), *(process.pid for process in getattr(venv, "processes", []))]
     memory = sum(pss_mb(pid) for pid in pids)
     digest = hashlib.sha256()
     for key in sorted(observations):
@@ -102,12 +111,11 @@ def main() -> None:
         "--demos", type=int, default=None, help="train demonstrations (one per object)"
     )
     parser.add_argument("--setups", nargs="+", default=["4x2", "8x2"], metavar="NxW")
-    parser.add_argument("--child", default=None, help=argparse.SUPPRESS)  # NxW
+    parser.add_argument("--child", default=None, help=argparse.SUPPRESS)  # a setup
     parser.add_argument("--shared", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        n_envs, workers = map(int, args.child.split("x"))
-        print(json.dumps(measure(args.embodiment, args.demos, n_envs, workers, args.shared)))
+        print(json.dumps(measure(args.embodiment, args.demos, args.child, args.shared)))
         return
 
     header = (
@@ -117,9 +125,10 @@ def main() -> None:
     rows = []
     for setup in args.setups:
         baseline, shared = run_child(args, setup, False), run_child(args, setup, True)
-        n_envs, workers = setup.split("x")
+        n_envs, workers, kind = parse_setup(setup)
+        label = f"{n_envs} in {workers}" + (" threads" if kind == "threads" else "")
         rows.append(
-            f"{n_envs + ' in ' + workers:<16} {baseline['pss_mb']:>12.0f} {shared['pss_mb']:>10.0f} "
+            f"{label:<16} {baseline['pss_mb']:>12.0f} {shared['pss_mb']:>10.0f} "
             f"{baseline['pss_mb'] / shared['pss_mb']:>5.1f}x {baseline['seconds']:>8.1f} "
             f"{shared['seconds']:>9.1f}  "
             f"{'yes' if baseline['observations'] == shared['observations'] else 'NO'}"

@@ -13,6 +13,7 @@ from typing import Final
 
 import numpy as np
 import pandas as pd
+from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -226,8 +227,9 @@ def plot_learning_curves(
     )
     embodiments = ordered(records["embodiment"], EMBODIMENTS)
     fig, axes = _figure(len(RATES), len(embodiments), (4.0, 3.0))
+    colors = colormaps["tab20"].colors  # distinct for up to 20 runs per embodiment
     for j, embodiment in enumerate(embodiments):
-        for record in where(records, embodiment=embodiment).itertuples():
+        for k, record in enumerate(where(records, embodiment=embodiment).itertuples()):
             curve = curves[record.run]
             window = curve_window(len(curve))
             name = f"seed {record.seed}"
@@ -235,6 +237,7 @@ def plot_learning_curves(
                 axes[i][j].plot(
                     curve["env_steps"] / 1000,
                     100 * curve[metric].rolling(window, min_periods=1).mean(),
+                    color=colors[k % len(colors)],
                     linestyle="--" if record.ablation else "-",
                     label=f"{record.variant}, {name}" if record.ablation else name,
                 )
@@ -244,7 +247,9 @@ def plot_learning_curves(
             ax.set_xlabel("env steps (thousands)")
             ax.set_ylabel(f"training {label} (%)")
             ax.set_title(display_name(embodiment, EMBODIMENTS))
-            ax.legend(fontsize="small")
+        # one legend per embodiment, in the empty upper part of the top panel (the rates stay
+        # far below 100 % at these budgets); the lower panel has the same runs and colours
+        axes[0][j].legend(fontsize="x-small", ncol=2, loc="upper left")
     return _save(fig, path)
 
 

@@ -12,6 +12,9 @@ training:
   dexh2r:
     total_steps: 300000
     n_envs: 4
+    # processes (fork workers) or threads (every env in the training process): the same
+    # policy either way, and the same PPO speed on 2 cores (benchmarks/train_speed.py)
+    worker_kind: processes
     n_steps: 256
     batch_size: 256
     n_epochs: 5
