@@ -234,8 +234,8 @@ def ppo_steps_per_s(
     worker_kind: str,
 ) -> tuple[float, str]:
     """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings on
-    ``workers`` processes or threads, and the sha256 of the trained weights. PPO rounds ``steps`` up to
-    whole rollouts of n_steps × n_envs; the rate counts the steps it ran."""
+    ``workers`` processes or threads, and the sha256 of the trained weights. PPO rounds
+    ``steps`` up to whole rollouts of n_steps × n_envs; the rate counts the steps it ran."""
     cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
     training = replace(
         dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r"),

@@ -1,8 +1,8 @@
 """Hydra callback of the sweeps: names checked before any job starts, a summary at the end.
 
 ``on_multirun_start`` collects every value a sweep gives to ``method``, ``split``,
-``embodiment`` and ``embodiment.name`` (from the command line and the sweep file's ``hydra.sweeper.params``)
-and rejects an unknown one before the launcher starts a single job. ``on_multirun_end``
+``embodiment`` and ``embodiment.name`` (from the command line and the sweep file's
+``hydra.sweeper.params``) and rejects an unknown one before the launcher starts a single job. ``on_multirun_end``
 reads the ``status.json`` each job wrote and prints one summary of all cells, failed and
 unavailable ones listed; it exits with status 1 when any cell failed (the jobs themselves
 finish normally, so one bad cell never stops the sweep).

@@ -231,8 +231,10 @@ class ThreadedVecEnv(DummyVecEnv):
     """``len(env_fns)`` environments in this process, stepped by ``threads`` threads.
 
     Each step submits one task per environment to a thread pool, in env order; a free thread
-    takes the next one, so a slow step holds up one thread, not a fixed group. Resets, method
-    calls and attributes are ``DummyVecEnv``'s, in this thread.
+    takes the next one, so a slow step holds up one thread, not a fixed group. Resets run in
+    this thread and return what :class:`GroupedSubprocVecEnv` returns (the envs' own
+    observation dtypes, not ``DummyVecEnv``'s buffers); method calls and attributes are
+    ``DummyVecEnv``'s.
 
     Args:
         env_fns: Environment constructors, called here, in order.
