@@ -21,17 +21,18 @@ from matplotlib.figure import Figure
 from bench.results.schema import FAILURE_REASONS
 from bench.results.stats import Estimate, curve_window, summarize
 from bench.results.tables import (
-    ABLATION_LABELS,
     ABLATION_VARIANTS,
+    ABLATIONS,
     DEFAULT_VARIANT,
     EMBODIMENTS,
     METHODS,
     SPLITS,
     TableDataError,
+    ablation_panels,
     display_name,
     one_budget,
     ordered,
-    select_ablation,
+    seed_list,
     select_default,
     select_switching,
     where,
@@ -86,8 +87,9 @@ def plot_ablation(
     budget: str | None = None,
 ) -> Path:
     """Grouped bars of SR_grasp and SR_follow of ``dexh2r`` per component ablation (the rows of
-    ``table_ablation``); a panel per split that has ablation rows, each on the seeds its
-    ablations ran (:func:`bench.results.tables.select_ablation`).
+    ``table_ablation``); a panel per split that has ablation rows, with each sub-table's bars on
+    the seeds its ablations ran (:func:`bench.results.tables.ablation_panels`). Where the
+    sub-tables' "Ours" ran different seeds, each has its bar, its label naming its seeds.
 
     Returns:
         ``path``.
@@ -104,11 +106,24 @@ def plot_ablation(
         )
     fig, axes = _figure(1, len(splits), (5.0, 3.4))
     for j, split in enumerate(splits):
-        rows = select_ablation(df, embodiment, split, "plot_ablation", budget)
-        present = set(rows["variant"])
-        variants = [v for v in ABLATION_LABELS if v in present]
-        estimates = [summarize(where(rows, variant=v)) for v in variants]
-        names = [ABLATION_LABELS[v] for v in variants]
+        panels = ablation_panels(df, embodiment, split, "plot_ablation", budget)
+        ours = {
+            tuple(sorted(where(rows, variant=DEFAULT_VARIANT)["seed"].unique()))
+            for _, rows in panels
+        }
+        names, estimates = [], []
+        for i, rows in panels:
+            labels = ABLATIONS[i][-1]
+            for variant in [v for v in labels if v in set(rows["variant"])]:
+                group = where(rows, variant=variant)
+                if variant == DEFAULT_VARIANT and len(ours) > 1:
+                    name = f"{labels[variant]}, {seed_list(group['seed'].unique())}"
+                elif variant == DEFAULT_VARIANT and names:
+                    continue
+                else:
+                    name = labels[variant]
+                names.append(name)
+                estimates.append(summarize(group))
         title = f"DexH2R, {display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}"
         _rate_bars(axes[0][j], count_labels(names, estimates), estimates, title)
     axes[0][0].legend()

@@ -206,24 +206,53 @@ def select_switching(
 
 
 def select_ablation(
-    df: pd.DataFrame, embodiment: str, split: str, caller: str, budget: str | None = None
+    df: pd.DataFrame,
+    embodiment: str,
+    split: str,
+    caller: str,
+    budget: str | None = None,
+    *,
+    variants: Sequence[str] = ABLATION_VARIANTS,
 ) -> pd.DataFrame:
-    """The ``dexh2r`` rows of the component ablations (:data:`ABLATION_VARIANTS`) and of the
-    default, on the seeds of the ablation rows only (:func:`matched_seeds`).
+    """The ``dexh2r`` rows of the component ablations ``variants`` and of the default, on the
+    seeds of those ablation rows only (:func:`matched_seeds`).
+
+    Raises:
+        TableDataError: no row has one of ``variants``.
+    """
+    rows = where(df, method="dexh2r", embodiment=embodiment, split=split)
+    studied = where(rows, variant=variants)
+    if studied.empty:
+        raise TableDataError(
+            f"{caller}: no dexh2r rows with variants {', '.join(variants)} for "
+            f"embodiment {embodiment}, split {split} in the results"
+        )
+    rows = where(rows, variant=[DEFAULT_VARIANT, *variants])
+    rows = one_budget(rows, budget, caller, deciding=studied)
+    return matched_seeds(rows, where(rows, variant=variants))
+
+
+def ablation_panels(
+    df: pd.DataFrame, embodiment: str, split: str, caller: str, budget: str | None = None
+) -> list[tuple[int, pd.DataFrame]]:
+    """``(i, rows)`` for each sub-table ``ABLATIONS[i]`` with rows of its ablation variants:
+    :func:`select_ablation` of those variants, so that each sub-table compares the default on
+    the seeds its own ablations ran. The budget is chosen once, over all ablation rows.
 
     Raises:
         TableDataError: no row has an ablation variant.
     """
-    rows = where(df, method="dexh2r", embodiment=embodiment, split=split)
-    studied = where(rows, variant=ABLATION_VARIANTS)
-    if studied.empty:
-        raise TableDataError(
-            f"{caller}: no dexh2r rows with variants {', '.join(ABLATION_VARIANTS)} for "
-            f"embodiment {embodiment}, split {split} in the results"
-        )
-    rows = where(rows, variant=[DEFAULT_VARIANT, *ABLATION_VARIANTS])
-    rows = one_budget(rows, budget, caller, deciding=studied)
-    return matched_seeds(rows, where(rows, variant=ABLATION_VARIANTS))
+    every = select_ablation(df, embodiment, split, caller, budget)
+    chosen = str(every["budget"].iloc[0])
+    present = set(every["variant"])
+    panels = []
+    for i, (*_, labels) in enumerate(ABLATIONS):
+        studied = [v for v in labels if v != DEFAULT_VARIANT and v in present]
+        if studied:
+            panels.append(
+                (i, select_ablation(df, embodiment, split, caller, chosen, variants=studied))
+            )
+    return panels
 
 
 def matched_seeds(rows: pd.DataFrame, studied: pd.DataFrame) -> pd.DataFrame:
@@ -390,34 +419,37 @@ def table_ablation(
     """The paper's two ablation sub-tables of ``dexh2r`` (see :data:`ABLATIONS`).
 
     a) Ours / w/o data aug / w/o prim actions; b) Ours / w/o contacts / w/o dense reward, each
-    on ``embodiment`` and ``split``, on the seeds the ablation variants ran (:func:`matched_seeds`;
-    the caption names each row's seeds where they differ). Variants without rows are left out,
-    and so is a sub-table with none of its ablation variants. Best per sub-table column in bold.
+    on ``embodiment`` and ``split``. Each sub-table's "Ours" is the default on the seeds its
+    own ablation variants ran (:func:`ablation_panels`); the caption names each row's seeds
+    where they differ. Variants without rows are left out, and so is a sub-table with none of
+    its ablation variants. Best per sub-table column in bold.
 
     Raises:
         TableDataError: no row has one of the ablation variants.
     """
-    rows = select_ablation(df, embodiment, split, "table_ablation", budget)
-    groups = _summaries(rows, ["variant"])
+    panels, seeds, shown = [], {}, []
     header = [_row(["Method", *METRIC_HEADERS.values()])]
-    panels = []
-    for sub_caption, label, labels in ABLATIONS:
+    for i, rows in ablation_panels(df, embodiment, split, "table_ablation", budget):
+        sub_caption, label, labels = ABLATIONS[i]
+        groups = _summaries(rows, ["variant"])
         variants = [v for v in labels if v in groups]
-        if not set(variants) - {DEFAULT_VARIANT}:
-            continue
         bold = best_metrics({v: groups[v] for v in variants})
         block = [_row([labels[v], *metric_cells(groups[v], bold[v])]) for v in variants]
         tabular = _tabular(
             "ccccc", r"\linewidth", header, [block], r"\cmidrule(lr){1-1} \cmidrule(lr){2-5}"
         )
         panels.append(_minipage(sub_caption, label, tabular))
+        letter = sub_caption.split()[0]
+        for j, (v, row_seeds) in enumerate(_seeds_per_row(rows, "variant", labels).items()):
+            seeds[f"{letter} {labels[v]}" if j == 0 else labels[v]] = row_seeds
+        shown.append(rows)
+    rows = pd.concat(shown).drop_duplicates()
     hand = latex_escape(display_name(embodiment, EMBODIMENTS))
     on = latex_escape(display_name(split, SPLITS).lower())
     caption = (
         rf"Ablation studies of the two stages ({hand}, {on}, "
         rf"{_budget_text(rows, per_row='variant')}). "
-        rf"{_CELL_NOTE} {_BOLD_NOTE}"
-        f"{_row_seeds_text(rows, 'variant', ABLATION_LABELS)}"
+        rf"{_CELL_NOTE} {_BOLD_NOTE}{_seeds_note(seeds)}"
     )
     return _document(rows, df, "table", caption, "table:ablation", _join_panels(panels))
 
@@ -446,11 +478,12 @@ def table_switching(
     header = [_row(["Switching step", *METRIC_HEADERS.values()])]
     hand = latex_escape(display_name(embodiment, EMBODIMENTS))
     on = latex_escape(display_name(split, SPLITS).lower())
+    seeds = {f"step {k}": v for k, v in _seeds_per_row(rows, "step", steps).items()}
     caption = (
         rf"DexH2R with different switching steps ({hand}, {on}, "
         rf"{_budget_text(rows, per_row='step')}; "
         rf"step {DEFAULT_SWITCH_STEP} is the default). {_CELL_NOTE} {_BOLD_NOTE}"
-        f"{_row_seeds_text(rows, 'step', {k: f'step {k}' for k in steps})}"
+        f"{_seeds_note(seeds)}"
     )
     body = _tabular("c|cccc", r"\columnwidth", header, [block])
     return _document(rows, df, "table", caption, "table:switching", body)
@@ -508,7 +541,7 @@ def table_time(
         panels.append(
             _minipage(
                 f"b) With ('w prim') and without ('w/o prim') primitive actions ({hand}, "
-                f"{_seed_list(without['seed'].unique())}).",
+                f"{seed_list(without['seed'].unique())}).",
                 "table:timeb",
                 tabular,
             )
@@ -623,7 +656,7 @@ def _budget_text(rows: pd.DataFrame, noun: str = "episodes", *, per_row: str = "
     budget = latex_escape(str(rows["budget"].iloc[0]))
     sizes = set(rows.groupby(per_row).size()) if per_row else set()
     count = f"{sizes.pop()} {noun} per row" if len(sizes) == 1 else f"{len(rows)} {noun}"
-    return f"budget {budget}, {count}, {_seed_list(rows['seed'].unique())}"
+    return f"budget {budget}, {count}, {seed_list(rows['seed'].unique())}"
 
 
 def _subset_text(rows: pd.DataFrame) -> str:
@@ -651,21 +684,27 @@ def _subset_text(rows: pd.DataFrame) -> str:
     )
 
 
-def _row_seeds_text(rows: pd.DataFrame, column: str, labels: Mapping[object, str]) -> str:
-    """`` Seeds per row: Ours: 0, 1; w/o contacts: 0.`` when the table's rows (the groups of
-    ``column``, named by ``labels``) ran different seeds; empty when they all ran the same."""
+def _seeds_per_row(
+    rows: pd.DataFrame, column: str, order: Iterable[object]
+) -> dict[object, tuple[int, ...]]:
+    """The seeds of each table row (the groups of ``column``), in ``order`` (row keys)."""
     seeds = {key: tuple(sorted(group["seed"].unique())) for key, group in rows.groupby(column)}
+    return {key: seeds[key] for key in order if key in seeds}
+
+
+def _seeds_note(seeds: Mapping[str, tuple[int, ...]]) -> str:
+    """`` Seeds per row: Ours: 0, 1; w/o contacts: 0.`` for rows (named by the keys) that ran
+    different seeds; empty when they all ran the same."""
     if len(set(seeds.values())) <= 1:
         return ""
     per_row = "; ".join(
-        f"{latex_escape(label)}: {', '.join(map(str, seeds[key]))}"
-        for key, label in labels.items()
-        if key in seeds
+        f"{latex_escape(label)}: {', '.join(map(str, row_seeds))}"
+        for label, row_seeds in seeds.items()
     )
     return f" Seeds per row: {per_row}."
 
 
-def _seed_list(seeds: Iterable[int]) -> str:
+def seed_list(seeds: Iterable[int]) -> str:
     """``seed 0`` or ``seeds 0, 1``."""
     ordered_seeds = sorted(seeds)
     noun = "seed" if len(ordered_seeds) == 1 else "seeds"
@@ -677,9 +716,9 @@ def _seeds_text(rows: pd.DataFrame) -> str:
     per embodiment: ``LEAP Hand seeds 0, 1; Allegro Hand seed 0``."""
     per_embodiment = {e: frozenset(g["seed"]) for e, g in rows.groupby("embodiment")}
     if len(set(per_embodiment.values())) == 1:
-        return _seed_list(next(iter(per_embodiment.values())))
+        return seed_list(next(iter(per_embodiment.values())))
     return "; ".join(
-        f"{latex_escape(display_name(e, EMBODIMENTS))} {_seed_list(per_embodiment[e])}"
+        f"{latex_escape(display_name(e, EMBODIMENTS))} {seed_list(per_embodiment[e])}"
         for e in ordered(per_embodiment, EMBODIMENTS)
     )
 

@@ -483,9 +483,16 @@ def test_ablation_compares_the_default_on_the_seeds_the_variants_ran(df):
     assert "4 episodes, seed 0)" in tex and "Seeds per row" not in tex
 
 
-def test_ablation_caption_names_each_rows_seeds_where_they_differ(df):
+def test_each_ablation_sub_table_compares_the_default_on_its_own_seeds(df):
+    # w/o data aug on seed 0, w/o contacts on seeds 0 and 1: a)'s "Ours" is the default's
+    # seed-0 episodes, b)'s its seeds 0 and 1 pooled, and the caption names both.
     tex = table_ablation(df[(df.variant != "no_aug") | (df.seed == 0)])
-    assert "Seeds per row: Ours: 0, 1; w/o data aug: 0; w/o contacts: 0, 1." in tex
+    ours = [body_rows(t)[0] for t in tex.split(r"\begin{minipage}")[1:]]
+    assert [[unbold(cell) for cell in row[1:3]] for row in ours] == [
+        [rf"50.0\% {PM}50.0}}", rf"50.0\% {PM}50.0}}"],
+        [rf"50.0\% {PM}50.0}}", rf"25.0\% {PM}37.5}}"],
+    ]
+    assert "Seeds per row: a) Ours: 0; w/o data aug: 0; b) Ours: 0, 1; w/o contacts: 0, 1." in tex
 
 
 def test_switching_compares_the_default_on_the_seeds_the_steps_ran(df):
@@ -679,6 +686,16 @@ def test_ablation_bars_are_the_table_rows_on_their_split(df, tmp_path, monkeypat
     assert labels == ["Ours (4)", "w/o data aug (2)", "w/o contacts (2)"]
     heights = [patch.get_height() for patch in ax.patches]
     assert heights == [50.0, 50.0, 100.0, 25.0, 0.0, 100.0]  # SR_grasp bars, then SR_follow
+    # w/o data aug on seed 0 only: each sub-table's "Ours" on its own seeds, named by them
+    drawn.clear()
+    plot_ablation(df[(df.variant != "no_aug") | (df.seed == 0)], tmp_path / "x.png")
+    labels = [tick.get_text() for tick in drawn["fig"].axes[0].get_xticklabels()]
+    assert labels == [
+        "Ours, seed 0 (2)",
+        "w/o data aug (1)",
+        "Ours, seeds 0, 1 (4)",
+        "w/o contacts (2)",
+    ]
     with pytest.raises(TableDataError) as error:
         plot_ablation(df, tmp_path / "y.png", embodiment="allegro_gen3")
     assert str(error.value) == (
