@@ -22,7 +22,6 @@ from bench.results.schema import FAILURE_REASONS
 from bench.results.stats import Estimate, curve_window, summarize
 from bench.results.tables import (
     ABLATION_VARIANTS,
-    ABLATIONS,
     DEFAULT_VARIANT,
     EMBODIMENTS,
     METHODS,
@@ -107,21 +106,17 @@ def plot_ablation(
     fig, axes = _figure(1, len(splits), (5.0, 3.4))
     for j, split in enumerate(splits):
         panels = ablation_panels(df, embodiment, split, "plot_ablation", budget)
-        ours = {
-            tuple(sorted(where(rows, variant=DEFAULT_VARIANT)["seed"].unique()))
-            for _, rows in panels
-        }
+        ours = {frozenset(where(rows, variant=DEFAULT_VARIANT)["seed"]) for _, rows in panels}
         names, estimates = [], []
-        for i, rows in panels:
-            labels = ABLATIONS[i][-1]
-            for variant in [v for v in labels if v in set(rows["variant"])]:
+        for (*_, labels), rows in panels:
+            present = set(rows["variant"])
+            for variant in [v for v in labels if v in present]:
                 group = where(rows, variant=variant)
+                name = labels[variant]
                 if variant == DEFAULT_VARIANT and len(ours) > 1:
-                    name = f"{labels[variant]}, {seed_list(group['seed'].unique())}"
+                    name = f"{name}, {seed_list(group['seed'].unique())}"
                 elif variant == DEFAULT_VARIANT and names:
-                    continue
-                else:
-                    name = labels[variant]
+                    continue  # the same "Ours" as the first sub-table's
                 names.append(name)
                 estimates.append(summarize(group))
         title = f"DexH2R, {display_name(embodiment, EMBODIMENTS)}, {display_name(split, SPLITS)}"

@@ -234,10 +234,11 @@ def select_ablation(
 
 def ablation_panels(
     df: pd.DataFrame, embodiment: str, split: str, caller: str, budget: str | None = None
-) -> list[tuple[int, pd.DataFrame]]:
-    """``(i, rows)`` for each sub-table ``ABLATIONS[i]`` with rows of its ablation variants:
-    :func:`select_ablation` of those variants, so that each sub-table compares the default on
-    the seeds its own ablations ran. The budget is chosen once, over all ablation rows.
+) -> list[tuple[tuple[str, str, dict[str, str]], pd.DataFrame]]:
+    """``(sub_table, rows)`` for each entry of :data:`ABLATIONS` with rows of its ablation
+    variants: :func:`select_ablation` of those variants, so that each sub-table compares the
+    default on the seeds its own ablations ran. The budget is chosen once, over all ablation
+    rows.
 
     Raises:
         TableDataError: no row has an ablation variant.
@@ -246,12 +247,11 @@ def ablation_panels(
     chosen = str(every["budget"].iloc[0])
     present = set(every["variant"])
     panels = []
-    for i, (*_, labels) in enumerate(ABLATIONS):
-        studied = [v for v in labels if v != DEFAULT_VARIANT and v in present]
+    for sub_table in ABLATIONS:
+        studied = [v for v in sub_table[-1] if v != DEFAULT_VARIANT and v in present]
         if studied:
-            panels.append(
-                (i, select_ablation(df, embodiment, split, caller, chosen, variants=studied))
-            )
+            rows = select_ablation(df, embodiment, split, caller, chosen, variants=studied)
+            panels.append((sub_table, rows))
     return panels
 
 
@@ -429,8 +429,9 @@ def table_ablation(
     """
     panels, seeds, shown = [], {}, []
     header = [_row(["Method", *METRIC_HEADERS.values()])]
-    for i, rows in ablation_panels(df, embodiment, split, "table_ablation", budget):
-        sub_caption, label, labels = ABLATIONS[i]
+    for (sub_caption, label, labels), rows in ablation_panels(
+        df, embodiment, split, "table_ablation", budget
+    ):
         groups = _summaries(rows, ["variant"])
         variants = [v for v in labels if v in groups]
         bold = best_metrics({v: groups[v] for v in variants})
@@ -443,7 +444,8 @@ def table_ablation(
         for j, (v, row_seeds) in enumerate(_seeds_per_row(rows, "variant", labels).items()):
             seeds[f"{letter} {labels[v]}" if j == 0 else labels[v]] = row_seeds
         shown.append(rows)
-    rows = pd.concat(shown).drop_duplicates()
+    rows = pd.concat(shown)
+    rows = rows[~rows.index.duplicated()]  # the default's rows shared by both sub-tables
     hand = latex_escape(display_name(embodiment, EMBODIMENTS))
     on = latex_escape(display_name(split, SPLITS).lower())
     caption = (
