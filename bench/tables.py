@@ -25,7 +25,7 @@ from bench.results.figures import (
     plot_success,
     plot_switching,
 )
-from bench.results.report import load_reported, side_by_side
+from bench.results.report import load_reported, side_by_side, studies_side_by_side
 from bench.results.store import load_curves, load_results, load_training
 from bench.results.tables import (
     TableDataError,
@@ -92,7 +92,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.out / "report.md",
         lambda path: _text(
             path,
-            f"<!-- regenerate: {command} -->\n" + side_by_side(episodes, reported, budget=budget),
+            f"<!-- regenerate: {command} -->\n"
+            + side_by_side(episodes, reported, budget=budget)
+            + studies_side_by_side(episodes, reported, budget=budget),
         ),
     )
     figures = args.figures or args.out / "figures"

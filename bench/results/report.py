@@ -1,8 +1,9 @@
-"""Our table_simulation next to the paper's numbers, as Markdown.
+"""Our table_simulation and DexH2R studies next to the paper's numbers, as Markdown.
 
 The paper's numbers live in ``paper_tables/paper_reported.csv`` (long format, one value per
 row; success rates as fractions, errors in m and rad, times in hours). For each cell
-(embodiment, split, method, metric) the report shows ours, the paper's and
+(embodiment, split, method, metric) of table_simulation, and each (variant, metric) of the
+ablation and switching-step studies, the report shows ours, the paper's and
 ``Δ = ours − paper`` (in percentage points for success rates), with the 95 % bootstrap
 interval of our success rates and the number ``n`` of values our number averages.
 """
@@ -18,17 +19,29 @@ import pandas as pd
 from bench.errors import DataFormatError
 from bench.results.stats import METRICS, RATE_METRICS, Estimate, summarize
 from bench.results.tables import (
+    ABLATION_LABELS,
+    DEFAULT_VARIANT,
     EMBODIMENTS,
     METHODS,
     SPLITS,
+    TableDataError,
     display_name,
     ordered,
+    select_ablation,
     select_default,
+    select_switching,
+    switch_step,
     where,
 )
 
 REPORTED_COLUMNS: Final = ("table", "embodiment", "split", "method", "variant", "object", "metric")
 """The text columns of the reported-numbers CSV; ``value`` (float) follows them."""
+
+STUDIES: Final = (
+    ("table_ablation", "leap_ur5e", "test_unseen"),
+    ("table_switching", "leap_ur5e", "test_seen"),
+)
+"""The paper's DexH2R studies: (table, embodiment, split) of the rows it reports."""
 
 METRIC_NAMES: Final = {
     "sr_grasp": "SR_grasp",
@@ -99,13 +112,77 @@ def side_by_side(df: pd.DataFrame, reported: pd.DataFrame, *, budget: str | None
                 for metric in METRICS:
                     estimate = ours.get((embodiment, split, method), {}).get(metric)
                     reported_value = paper_values.get((embodiment, split, method, metric))
-                    lines.append(_line(method, metric, estimate, reported_value))
+                    name = display_name(method, METHODS)
+                    lines.append(_line(name, metric, estimate, reported_value))
     return "\n".join(lines) + "\n"
 
 
-def _line(method: str, metric: str, ours: Estimate | None, paper: float | None) -> str:
-    """One Markdown row: ours, its interval, the paper's value, the difference and ``n``."""
-    name = display_name(method, METHODS).replace("|", r"\|")
+def studies_side_by_side(
+    df: pd.DataFrame, reported: pd.DataFrame, *, budget: str | None = None
+) -> str:
+    """Markdown comparing our DexH2R ablation and switching-step rows with the paper's.
+
+    One section per entry of :data:`STUDIES`, on the paper's embodiment and split, with a row
+    per variant and metric. Ours are the rows :func:`bench.results.tables.select_ablation` and
+    :func:`~bench.results.tables.select_switching` give (the default on the seeds the study's
+    variants ran), pooled over those seeds; a study without rows of ours shows ``not run``.
+
+    Args:
+        df: Episode rows.
+        reported: As :func:`load_reported` returns.
+        budget: Budget of our rows; ``None`` takes the most thorough of the study's variants.
+    """
+    lines: list[str] = []
+    for table, embodiment, split in STUDIES:
+        select = select_ablation if table == "table_ablation" else select_switching
+        try:
+            rows = select(df, embodiment, split, table, budget)
+        except TableDataError:
+            rows = df.iloc[:0]
+        paper = where(reported, table=table, embodiment=embodiment, split=split)
+        paper_values = {(r.variant, r.metric): float(r.value) for r in paper.itertuples()}
+        ours = {variant: summarize(group) for variant, group in rows.groupby("variant")}
+        variants = set(ours) | {variant for variant, _ in paper_values}
+        labels = _study_labels(table, variants)
+        hand, on = display_name(embodiment, EMBODIMENTS), display_name(split, SPLITS)
+        scope = (
+            f"budget {rows['budget'].iloc[0]}, seeds "
+            + ", ".join(str(s) for s in sorted(rows["seed"].unique()))
+            if len(rows)
+            else "not run"
+        )
+        lines += [
+            "",
+            f"# {table}: ours versus the paper ({hand}, {on}, DexH2R)",
+            "",
+            f"Ours: {scope}; success rates pooled over seeds, as in `{table}.tex`.",
+            "",
+            "| Variant | Metric | Ours | 95 % CI | Paper | Δ | n |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for variant, label in labels.items():
+            for metric in METRICS:
+                estimate = ours.get(variant, {}).get(metric)
+                lines.append(_line(label, metric, estimate, paper_values.get((variant, metric))))
+    return "\n".join(lines) + "\n"
+
+
+def _study_labels(table: str, variants: set[str]) -> dict[str, str]:
+    """Variant → row label of a study, in the paper's row order: ablations as in
+    table_ablation (unknown ones last, by name), switching steps ascending."""
+    if table == "table_ablation":
+        return {v: ABLATION_LABELS.get(v, v) for v in ordered(variants, ABLATION_LABELS)}
+    by_step = sorted(variants, key=switch_step)
+    return {
+        v: f"step {switch_step(v)}" + (" (default)" if v == DEFAULT_VARIANT else "")
+        for v in by_step
+    }
+
+
+def _line(label: str, metric: str, ours: Estimate | None, paper: float | None) -> str:
+    """One Markdown row of ``label``: ours, its interval, the paper's value, the difference
+    and ``n``."""
+    name = label.replace("|", r"\|")
     if ours is None:
         cells = ["not run", "", _shown(metric, paper), "", ""]
     else:

@@ -181,6 +181,14 @@ def select_default(df: pd.DataFrame, caller: str, budget: str | None = None) -> 
     return one_budget(candidates, budget, caller)
 
 
+def switch_step(variant: str) -> int:
+    """The switching step of a variant: ``switch_<k>`` → k, ``default`` → 15, else -1."""
+    if variant == DEFAULT_VARIANT:
+        return DEFAULT_SWITCH_STEP
+    match = _SWITCH_VARIANT.fullmatch(variant)
+    return int(match.group(1)) if match else -1
+
+
 def select_switching(
     df: pd.DataFrame, embodiment: str, split: str, caller: str, budget: str | None = None
 ) -> pd.DataFrame:
@@ -193,7 +201,7 @@ def select_switching(
         TableDataError: no row has a ``switch_*`` variant.
     """
     rows = where(df, method="dexh2r", embodiment=embodiment, split=split)
-    rows = rows.assign(step=rows["variant"].map(_switch_step))
+    rows = rows.assign(step=rows["variant"].map(switch_step))
     switched = rows[rows["variant"] != DEFAULT_VARIANT]
     switched = switched[switched["step"] >= 0]
     if switched.empty:
@@ -583,14 +591,6 @@ def _leading_method(rows: pd.DataFrame) -> str:
         return "dexh2r"
     rates = rows.groupby("method")["sr_follow"].mean()
     return max(methods, key=lambda m: (rates[m], -methods.index(m)))
-
-
-def _switch_step(variant: str) -> int:
-    """The switching step of a variant: ``switch_<k>`` → k, ``default`` → 15, else -1."""
-    if variant == DEFAULT_VARIANT:
-        return DEFAULT_SWITCH_STEP
-    match = _SWITCH_VARIANT.fullmatch(variant)
-    return int(match.group(1)) if match else -1
 
 
 def _time_cells(records: pd.DataFrame) -> list[str]:

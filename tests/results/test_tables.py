@@ -27,7 +27,7 @@ from bench.results.figures import (
     plot_success,
     plot_switching,
 )
-from bench.results.report import load_reported, side_by_side
+from bench.results.report import load_reported, side_by_side, studies_side_by_side
 from bench.results.schema import COLUMNS, TRAINING_COLUMNS
 from bench.results.stats import bootstrap_ci, summarize
 from bench.results.store import ResultsStore
@@ -651,6 +651,48 @@ def test_report_puts_ours_next_to_the_paper(df):
         "## Shadow Hand, Unseen objects",
     ]
     assert sum(line.startswith("| ") and "| Method |" not in line for line in lines) == 4 * (36 + 1)
+
+
+def test_report_puts_our_studies_next_to_the_paper(df):
+    lines = studies_side_by_side(df, load_reported(REPORTED)).splitlines()
+    assert [line for line in lines if line.startswith("# ") or line.startswith("Ours:")] == [
+        "# table_ablation: ours versus the paper (LEAP Hand, Unseen objects, DexH2R)",
+        "Ours: budget cpu, seeds 0, 1; success rates pooled over seeds, as in `table_ablation.tex`.",
+        "# table_switching: ours versus the paper (LEAP Hand, Seen objects, DexH2R)",
+        "Ours: budget cpu, seeds 0, 1; success rates pooled over seeds, as in `table_switching.tex`.",
+    ]
+    assert "| Ours | SR_grasp | 50.0% | [0.0, 100.0] | 70.9% | -20.9 | 4 |" in lines
+    assert "| w/o data aug | SR_follow | 0.0% | [0.0, 0.0] | 34.1% | -34.1 | 2 |" in lines
+    assert "| w/o contacts | E_p (m) | 0.075 |  | 0.056 | +0.019 | 2 |" in lines
+    assert "| w/o prim actions | SR_grasp | not run |  | 66.3% |  |  |" in lines
+    assert "| step 15 (default) | E_p (m) | 0.050 |  | 0.048 | +0.002 | 3 |" in lines
+    assert "| step 10 | SR_grasp | not run |  | 68.8% |  |  |" in lines
+    labels = [line.split(" | ")[0][2:] for line in lines if line.startswith("| ")]
+    assert list(dict.fromkeys(labels)) == [
+        "Variant",
+        "Ours",
+        "w/o data aug",
+        "w/o prim actions",
+        "w/o contacts",
+        "w/o dense reward",
+        "step 5",
+        "step 10",
+        "step 15 (default)",
+        "step 20",
+        "step 25",
+    ]
+    assert sum(label != "Variant" for label in labels) == 10 * 4
+
+
+def test_report_marks_studies_without_rows_not_run(df):
+    lines = studies_side_by_side(df[df.variant == "default"], load_reported(REPORTED)).splitlines()
+    assert [line for line in lines if line.startswith("Ours:")] == [
+        "Ours: not run; success rates pooled over seeds, as in `table_ablation.tex`.",
+        "Ours: not run; success rates pooled over seeds, as in `table_switching.tex`.",
+    ]
+    rows = [line for line in lines if line.startswith("| ") and "| Variant |" not in line]
+    assert len(rows) == 40
+    assert all(" | not run | " in line for line in rows)
 
 
 # --- figures ------------------------------------------------------------------------------
