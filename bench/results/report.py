@@ -27,6 +27,7 @@ from bench.results.tables import (
     TableDataError,
     display_name,
     ordered,
+    seed_list,
     select_ablation,
     select_default,
     select_switching,
@@ -109,10 +110,10 @@ def side_by_side(df: pd.DataFrame, reported: pd.DataFrame, *, budget: str | None
             ]
             methods = ordered((k[2] for k in keys if k[:2] == (embodiment, split)), METHODS)
             for method in methods:
+                name = display_name(method, METHODS)
                 for metric in METRICS:
                     estimate = ours.get((embodiment, split, method), {}).get(metric)
                     reported_value = paper_values.get((embodiment, split, method, metric))
-                    name = display_name(method, METHODS)
                     lines.append(_line(name, metric, estimate, reported_value))
     return "\n".join(lines) + "\n"
 
@@ -145,12 +146,10 @@ def studies_side_by_side(
         variants = set(ours) | {variant for variant, _ in paper_values}
         labels = _study_labels(table, variants)
         hand, on = display_name(embodiment, EMBODIMENTS), display_name(split, SPLITS)
-        scope = (
-            f"budget {rows['budget'].iloc[0]}, seeds "
-            + ", ".join(str(s) for s in sorted(rows["seed"].unique()))
-            if len(rows)
-            else "not run"
-        )
+        if len(rows):
+            scope = f"budget {rows['budget'].iloc[0]}, {seed_list(rows['seed'].unique())}"
+        else:
+            scope = "not run"
         lines += [
             "",
             f"# {table}: ours versus the paper ({hand}, {on}, DexH2R)",
