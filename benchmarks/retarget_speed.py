@@ -9,7 +9,9 @@ each method solves its hand subproblem as dex-retargeting does: ours with ``hand
 dexi-rs (Rust) on exactly the plugin's inputs, warm start and joint map.
 
 Timing: the solvers are *paired*. Per frame each one steps in turn (the order rotates), so a
-slow spell of a busy machine hits all of them. A frame's time is one ``Retargeter.step`` (the
+slow spell of a busy machine hits all of them; ``--pairing demo`` instead runs each over a
+whole demonstration in turn (the order rotating per demonstration), so no solver evicts
+another's state from the caches between two of its frames, at the price of coarser pairing. A frame's time is one ``Retargeter.step`` (the
 whole plugin path: input transform, optimiser, joint map, clipping), in process CPU time by
 default (``--clock wall`` for perf_counter), with torch and BLAS on one thread. The table gives
 the median over all frames; ``ref/ours`` is the dex-retargeting median over ours.
@@ -33,7 +35,7 @@ map trained in a second or two (inference cost does not depend on training), if
 defaults are 3 and 1e-4), paired in the same run with the default and the references.
 
 Usage: ``python benchmarks/retarget_speed.py [--objects ...] [--demos 2] [--clock cpu|wall]
-[--position iterations=2 damping=3e-3]``.
+[--pairing frame|demo] [--position iterations=2 damping=3e-3]``.
 """
 
 from __future__ import annotations
@@ -96,26 +98,46 @@ class DexiRsRetargeter(ReferenceRetargeter):
 
 
 def paired_run(
-    solvers: dict[str, Retargeter], demos: list[Demonstration], q0: np.ndarray, clock: str
+    solvers: dict[str, Retargeter],
+    demos: list[Demonstration],
+    q0: np.ndarray,
+    clock: str,
+    pairing: str = "frame",
 ) -> tuple[dict[str, list[float]], dict[str, list[np.ndarray]]]:
-    """Per-frame step times (s) and per-demo joint trajectories of each solver, paired by frame."""
+    """Per-frame step times (s) and per-demo joint trajectories of each solver.
+
+    ``pairing="frame"``: per frame each solver steps in turn, the order rotating every frame.
+    ``pairing="demo"``: per demonstration each solver runs all its frames in turn, the order
+    rotating every demonstration (a solver's frames follow each other, as in use).
+    """
     now = CLOCKS[clock]
     names = list(solvers)
     times: dict[str, list[float]] = {name: [] for name in names}
     paths: dict[str, list[np.ndarray]] = {name: [] for name in names}
+
+    def step(name: str, demo: Demonstration, t: int) -> np.ndarray:
+        start = now()
+        q_t, _ = solvers[name].step(demo.keypoints[t], demo.object_pos[t])
+        times[name].append(now() - start)
+        return q_t
+
+    def rotated(shift: int) -> list[str]:
+        shift %= len(names)
+        return names[shift:] + names[:shift]
+
     frame = 0
-    for demo in demos:
+    for index, demo in enumerate(demos):
         for solver in solvers.values():
             solver.reset(q0)
         q: dict[str, list[np.ndarray]] = {name: [] for name in names}
-        for t in range(demo.num_frames):
-            shift = frame % len(names)
-            for name in names[shift:] + names[:shift]:
-                start = now()
-                q_t, _ = solvers[name].step(demo.keypoints[t], demo.object_pos[t])
-                times[name].append(now() - start)
-                q[name].append(q_t)
-            frame += 1
+        if pairing == "demo":
+            for name in rotated(index):
+                q[name] = [step(name, demo, t) for t in range(demo.num_frames)]
+        else:
+            for t in range(demo.num_frames):
+                for name in rotated(frame + t):
+                    q[name].append(step(name, demo, t))
+        frame += demo.num_frames
         for name in names:
             paths[name].append(np.array(q[name]))
     return times, paths
@@ -191,6 +213,12 @@ def main() -> None:
     parser.add_argument("--embodiments", nargs="+", default=EMBODIMENTS.names())
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
     parser.add_argument(
+        "--pairing",
+        choices=("frame", "demo"),
+        default="frame",
+        help="interleave the solvers frame by frame, or run each over a whole demonstration",
+    )
+    parser.add_argument(
         "--position",
         nargs="+",
         default=[],
@@ -203,7 +231,8 @@ def main() -> None:
 
     source = load_or_generate(args.objects, SyntheticConfig(trajectories_per_object=args.demos))
     print(
-        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, clock={args.clock}; "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, clock={args.clock}, "
+        f"pairing={args.pairing}; "
         f"{len(source)} demonstrations of {', '.join(args.objects)} at 10 Hz\n"
     )
     header = (
@@ -250,7 +279,7 @@ def main() -> None:
                 solvers["dexi"] = DexiRsRetargeter(kinematics, method=method, hand_only=True)
             except Exception as exc:  # dexi-rs is optional: report, don't abort the table
                 print(f"  dexi-rs unavailable for {embodiment} {method}: {exc!r}")
-            times, paths = paired_run(solvers, pinned, scene.home, args.clock)
+            times, paths = paired_run(solvers, pinned, scene.home, args.clock, args.pairing)
             median = {name: 1e3 * float(np.median(t)) for name, t in times.items()}
             errors_mm = {
                 name: 1e3 * mean_error(solvers[name], paths[name], pinned)

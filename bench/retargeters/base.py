@@ -59,6 +59,17 @@ def fill_keypoint_gaps(demo: Demonstration, max_gap: int = MAX_KEYPOINT_GAP) -> 
     return demo.with_updates(keypoints=flat.reshape(demo.keypoints.shape))
 
 
+def step_box(
+    q_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits intersected with |q − q_prev| ≤ d: ``(lb, ub)``, which contain ``q_prev``.
+
+    Clipping into ``[lb, ub]`` equals clipping into the step box, then into the limits, since
+    ``q_prev`` lies within the limits.
+    """
+    return np.maximum(lower, q_prev - max_step), np.minimum(upper, q_prev + max_step)
+
+
 @dataclass(frozen=True, kw_only=True)
 class RetargeterConfig:
     """Settings shared by every retargeter.
@@ -136,8 +147,8 @@ class Retargeter(ABC):
         except Exception as exc:  # a plugin's bug must name the plugin
             raise PluginError(f"retargeter '{self.name}' raised on a frame: {exc!r}") from exc
         # minimum/maximum, not np.clip: the same values at a fraction of its overhead per call
-        q = np.minimum(np.maximum(q, self.q_prev - self.max_step), self.q_prev + self.max_step)
-        q = np.minimum(np.maximum(q, self.lower), self.upper)
+        lower, upper = step_box(self.q_prev, self.lower, self.upper, self.max_step)
+        q = np.minimum(np.maximum(q, lower), upper)
         self.q_prev = q
         return q.copy(), time.perf_counter() - start
 

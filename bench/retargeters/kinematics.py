@@ -4,7 +4,9 @@ Retargeters evaluate the robot's keypoints ``f_k(q)`` (fingertips then middles, 
 embodiment declares them) and their Jacobians ``J_k = ∂f_k/∂q`` with MuJoCo
 (``mj_kinematics``, then ``mj_comPos`` and ``mj_jacSite`` for Jacobians), without stepping any
 physics. ``mj_comPos`` runs only when a Jacobian is asked for at a new q: a Gauss-Newton line
-search evaluates f at several trial points and differentiates at one.
+search evaluates f at several trial points and differentiates at one. Setting the q the data
+already holds (a frame's warm start is the previous frame's last accepted iterate) reruns no
+kinematics.
 """
 
 from __future__ import annotations
@@ -42,9 +44,13 @@ class RobotKinematics:
         self._qpos_view = self.data.qpos[self._qpos] if isinstance(self._qpos, slice) else None
         self._site_xpos = self.data.site_xpos
         self._com_current = False
-        self._jac = np.zeros((3, model.nv))
+        self._q_set: bytes | None = None  # the q (as bytes) whose frames the data holds
         self._keypoint_jacs = np.zeros((len(index.keypoint_sites), 3, model.nv))
-        self._keypoint_sites = [int(site) for site in index.keypoint_sites]
+        self._keypoint_sites = np.asarray(index.keypoint_sites, dtype=np.intp)
+        self._site_jacs = [
+            (int(site), jac)
+            for site, jac in zip(self._keypoint_sites, self._keypoint_jacs, strict=True)
+        ]
 
     @property
     def num_joints(self) -> int:
@@ -52,6 +58,10 @@ class RobotKinematics:
 
     def set_q(self, q: np.ndarray) -> None:
         """Puts the robot at joint angles ``q`` (arm then hand) and updates its frames."""
+        key = np.asarray(q, float).tobytes()
+        if key == self._q_set:
+            return
+        self._q_set = key
         if self._qpos_view is None:
             self.data.qpos[self._qpos] = q
         else:
@@ -68,18 +78,20 @@ class RobotKinematics:
     def keypoints(self, q: np.ndarray) -> np.ndarray:
         """``f(q)``: robot keypoints (N, 3), fingertips then middles."""
         self.set_q(q)
-        return self._site_xpos[self.index.keypoint_sites]  # fancy indexing: a copy
+        return self._site_xpos.take(self._keypoint_sites, axis=0)
 
-    def site_jacobian(self, site: int) -> np.ndarray:
-        """Position Jacobian (3, n) of ``site`` w.r.t. the robot joints, at the current q."""
+    def site_jacobians(self, sites: np.ndarray) -> np.ndarray:
+        """Position Jacobians (S, 3, n) of ``sites`` w.r.t. the robot joints, at the current q."""
         self._update_com()
-        mujoco.mj_jacSite(self.model, self.data, self._jac, None, site)
-        return self._jac[:, self.index.dof_adr].copy()
+        jacobians = np.zeros((len(sites), 3, self.model.nv))
+        for site, jac in zip(sites, jacobians, strict=True):
+            mujoco.mj_jacSite(self.model, self.data, jac, None, int(site))
+        return jacobians[:, :, self.index.dof_adr]  # fancy indexing: a copy
 
     def keypoint_jacobians(self, joints: slice = slice(None)) -> np.ndarray:
         """``J(q)`` (N, 3, k) w.r.t. the k robot joints ``joints``, at the current q (last set)."""
         self._update_com()
-        for jac, site in zip(self._keypoint_jacs, self._keypoint_sites, strict=True):
+        for site, jac in self._site_jacs:
             mujoco.mj_jacSite(self.model, self.data, jac, None, site)
         return self._keypoint_jacs[:, :, self.index.dof_adr[joints]]  # fancy indexing: a copy
 

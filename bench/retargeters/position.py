@@ -36,7 +36,7 @@ def scaled_targets(
 ) -> np.ndarray:
     """t_k = o + α(h_k − o) for the MANO ``indices``: (..., 21, 3), (..., 3) -> (..., N, 3)."""
     o = np.asarray(object_pos, float)[..., None, :]
-    return o + alpha * (np.asarray(keypoints, float)[..., list(indices), :] - o)
+    return o + alpha * (np.asarray(keypoints, float).take(indices, axis=-2) - o)
 
 
 @dataclass(frozen=True, kw_only=True)

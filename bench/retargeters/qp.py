@@ -24,6 +24,7 @@ warm start included.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,7 +32,7 @@ import daqp
 import numpy as np
 import qpsolvers
 
-from bench.retargeters.base import Retargeter, RetargeterConfig, RetargetingFailure
+from bench.retargeters.base import Retargeter, RetargeterConfig, RetargetingFailure, step_box
 from bench.retargeters.kinematics import RobotKinematics
 
 Residuals = Callable[[np.ndarray], tuple[float, np.ndarray, np.ndarray]]
@@ -74,11 +75,10 @@ class GaussNewtonConfig(RetargeterConfig):
             )
 
 
-def step_box(
-    q_prev: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_step: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Joint limits intersected with |q − q_prev| ≤ d: ``(lb, ub)``, which contain ``q_prev``."""
-    return np.maximum(lower, q_prev - max_step), np.minimum(upper, q_prev + max_step)
+@functools.cache
+def _no_rows(n: int) -> np.ndarray:
+    """The empty (0, n) constraint matrix of a box-only daqp problem (made once per size)."""
+    return np.empty((0, n))
 
 
 def solve_qp(
@@ -92,7 +92,7 @@ def solve_qp(
     """
     if solver != "daqp":
         return qpsolvers.solve_qp(P, c, lb=lb, ub=ub, solver=solver)
-    x, _, exitflag, _ = daqp.solve(P, c, np.empty((0, len(c))), ub, lb)
+    x, _, exitflag, _ = daqp.solve(P, c, _no_rows(len(c)), ub, lb)
     return x if exitflag > 0 else None
 
 
@@ -135,12 +135,12 @@ def gauss_newton(
         RetargetingFailure: a QP had no solution.
     """
 
-    def evaluate(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def anchored(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         cost, r, w = residuals(x)
-        if anchor_weight:
-            offset = x - x0
-            cost += 0.5 * anchor_weight * float(offset @ offset)
-        return cost, r, w
+        offset = x - x0
+        return cost + 0.5 * anchor_weight * float(offset @ offset), r, w
+
+    evaluate = anchored if anchor_weight else residuals
 
     x = np.minimum(np.maximum(x0, lb), ub)
     energy, r, w = evaluate(x)
@@ -155,11 +155,14 @@ def gauss_newton(
         delta = solve_box_qp(P, c, lb - x, ub - x, config.solver)
         if np.abs(delta).max() < config.tolerance:
             break
-        for halvings in range(config.backtracks + 1):
-            trial = np.minimum(np.maximum(x + delta / 2**halvings, lb), ub)
+        step = delta
+        for _ in range(config.backtracks + 1):
+            trial = x + step
+            np.minimum(np.maximum(trial, lb, out=trial), ub, out=trial)
             trial_energy, trial_r, trial_w = evaluate(trial)
             if trial_energy < energy:
                 break
+            step = step * 0.5  # Δ / 2^h, exactly
         else:
             break
         x, energy, r, w = trial, trial_energy, trial_r, trial_w

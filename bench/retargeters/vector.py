@@ -85,6 +85,7 @@ class VectorRetargeter(GaussNewtonRetargeter):
         num_fingers = self.spec.num_fingers
         self.human_tips = np.array([f.human_tip for f in self.spec.fingers])
         self.tip_sites = kinematics.index.keypoint_sites[:num_fingers]
+        self.link_sites = np.concatenate([[kinematics.index.palm_site], self.tip_sites])
         self.origins, self.tasks = self.link_pairs(num_fingers)
 
     @staticmethod
@@ -111,9 +112,8 @@ class VectorRetargeter(GaussNewtonRetargeter):
     def _vectors_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         kin = self.kinematics
         kin.set_q(q)
-        sites = np.concatenate([[kin.index.palm_site], self.tip_sites])
-        points = kin.data.site_xpos[sites]
-        jacobians = np.stack([kin.site_jacobian(int(s)) for s in sites])
+        points = kin.data.site_xpos[self.link_sites]
+        jacobians = kin.site_jacobians(self.link_sites)
         return (
             points[self.tasks] - points[self.origins],
             jacobians[self.tasks] - jacobians[self.origins],

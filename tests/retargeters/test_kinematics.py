@@ -1,8 +1,8 @@
 """RobotKinematics: keypoints and Jacobians at a new q match a from-scratch MuJoCo evaluation.
 
-``set_q`` runs ``mj_kinematics`` only and the Jacobians run ``mj_comPos`` on demand, so the
-check moves q several times, reads keypoints at some q without asking for Jacobians, and
-compares every Jacobian with one computed on a fresh MjData.
+``set_q`` runs ``mj_kinematics`` only (none for the q the data holds) and the Jacobians run
+``mj_comPos`` on demand, so the check moves q several times, reads keypoints at some q without
+asking for Jacobians, and compares every Jacobian with one computed on a fresh MjData.
 """
 
 from __future__ import annotations
@@ -45,8 +45,25 @@ def test_jacobians_follow_the_latest_q(embodiment: str) -> None:
         expected_points, expected_jacobians, expected_palm = fresh_evaluation(kin, q)
         np.testing.assert_array_equal(points, expected_points)
         np.testing.assert_array_equal(kin.keypoint_jacobians(), expected_jacobians)
-        np.testing.assert_array_equal(kin.site_jacobian(kin.index.palm_site), expected_palm)
+        np.testing.assert_array_equal(kin.site_jacobians([kin.index.palm_site])[0], expected_palm)
         kin.set_q(skipped)
         np.testing.assert_array_equal(
-            kin.site_jacobian(kin.index.palm_site), fresh_evaluation(kin, skipped)[2]
+            kin.site_jacobians([kin.index.palm_site])[0], fresh_evaluation(kin, skipped)[2]
         )
+
+
+def test_setting_the_held_q_reruns_no_kinematics(monkeypatch: pytest.MonkeyPatch) -> None:
+    kin = kinematics("leap_ur5e")
+    calls = []
+    real = mujoco.mj_kinematics
+    monkeypatch.setattr(mujoco, "mj_kinematics", lambda m, d: calls.append(1) or real(m, d))
+    q = scene("leap_ur5e").home.copy()
+    q[-1] += 0.1  # a q the data does not hold yet
+    first = kin.keypoints(q)
+    kin.keypoint_jacobians()
+    np.testing.assert_array_equal(kin.keypoints(q.copy()), first)
+    assert len(calls) == 1
+    q[-1] += 0.1  # the same array, changed in place: a new q
+    moved = kin.keypoints(q)
+    assert len(calls) == 2
+    np.testing.assert_array_equal(moved, fresh_evaluation(kin, q)[0])

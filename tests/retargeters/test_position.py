@@ -19,8 +19,8 @@ from omegaconf import OmegaConf
 from bench.embodiments import EMBODIMENTS
 from bench.retargeters import RETARGETERS, make_retargeter
 from bench.retargeters import qp as qp_module
+from bench.retargeters.base import step_box
 from bench.retargeters.position import PositionConfig, PositionRetargeter
-from bench.retargeters.qp import step_box
 
 from . import (
     OWNED,
