@@ -238,9 +238,14 @@ def report_text(report: JobReport, setup: Setup) -> str:
     return "\n".join(parts)
 
 
+SWEEP_ID_VARIABLE = "BENCH_SWEEP_ID"
+"""Environment variable naming the sweep a job belongs to (set by the sweep callback)."""
+
+
 def write_status(path: Path, report: JobReport) -> None:
-    """The job's cell statuses as JSON (read by the sweep summary)."""
-    path.write_text(json.dumps(report.to_json(), indent=2))
+    """The job's cell statuses as JSON, with its sweep's id (read by the sweep summary)."""
+    status = {"sweep_id": os.environ.get(SWEEP_ID_VARIABLE), **report.to_json()}
+    path.write_text(json.dumps(status, indent=2))
 
 
 def summarize_sweep(statuses: list[Mapping[str, Any]]) -> str:

@@ -3,15 +3,19 @@
 ``on_multirun_start`` collects every value a sweep gives to ``method``, ``split``,
 ``embodiment`` and ``embodiment.name`` (from the command line and the sweep file's
 ``hydra.sweeper.params``) and rejects an unknown one before the launcher starts a single job. ``on_multirun_end``
-reads the ``status.json`` each job wrote and prints one summary of all cells, failed and
-unavailable ones listed; it exits with status 1 when any cell failed (the jobs themselves
-finish normally, so one bad cell never stops the sweep).
+reads the ``status.json`` each job of this sweep wrote and prints one summary of all cells, failed
+and unavailable ones listed; it exits with status 1 when any cell failed (the jobs themselves
+finish normally, so one bad cell never stops the sweep). Sweeps started in the same second
+share a sweep directory, so each sweep gives its jobs an id (``BENCH_SWEEP_ID`` in their
+environment, written into their ``status.json``) and summarises only its own.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from bench.embodiments import EMBODIMENTS
 from bench.errors import BenchError
-from bench.eval.job import resolve_splits, summarize_sweep
+from bench.eval.job import SWEEP_ID_VARIABLE, resolve_splits, summarize_sweep
 from bench.eval.methods import resolve_methods
 
 
@@ -60,6 +64,7 @@ class SweepCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         SweepCallback.composed = True
+        os.environ[SWEEP_ID_VARIABLE] = uuid.uuid4().hex  # inherited by the launcher's jobs
         try:
             for value in sweep_values(config, "method"):
                 resolve_methods(value)
@@ -76,9 +81,11 @@ class SweepCallback(Callback):
             sys.exit(2)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_id = os.environ.get(SWEEP_ID_VARIABLE)
         statuses = [
-            json.loads(p.read_text())
+            status
             for p in sorted(Path(config.hydra.sweep.dir).rglob("status.json"))
+            if (status := json.loads(p.read_text())).get("sweep_id") == sweep_id
         ]
         print(summarize_sweep(statuses), flush=True)
         if any(c["status"] == "failed" for s in statuses for c in s["cells"]):
