@@ -11,9 +11,10 @@ dexi-rs (Rust) on exactly the plugin's inputs, warm start and joint map.
 Timing: the solvers are *paired*. Per frame each one steps in turn (the order rotates), so a
 slow spell of a busy machine hits all of them; ``--pairing demo`` instead runs each over a
 whole demonstration in turn (the order rotating per demonstration), so no solver evicts
-another's state from the caches between two of its frames, at the price of coarser pairing. A frame's time is one ``Retargeter.step`` (the
-whole plugin path: input transform, optimiser, joint map, clipping), in process CPU time by
-default (``--clock wall`` for perf_counter), with torch and BLAS on one thread. The table gives
+another's state from the caches between two of its frames, at the price of coarser pairing.
+A frame's time is one ``Retargeter.step`` (the whole plugin path: input transform, optimiser,
+joint map, clipping), in process CPU time by default (``--clock wall`` for perf_counter), with
+torch and BLAS on one thread. The table gives
 the median over all frames; ``ref/ours`` is the dex-retargeting median over ours.
 
 Keypoint error: the mean over frames of ``quality.keypoint_error`` (our keypoint sites vs the
