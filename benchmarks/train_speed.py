@@ -11,9 +11,14 @@ Position primitives), all with zero residual actions except the PPO row:
 - vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
   worker steps its group of envs in turn, and the workers wait for each other every step, so
   a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
-  (one env per process, as ``SubprocVecEnv``), 4 in 2 and 8 in 2; and n envs in this process
-  on w threads (``worker_kind="threads"``: a free thread takes the next env to step, MuJoCo
-  releasing the GIL in ``mj_step``): 2 on 2, 4 on 2 and 8 on 2;
+  (one env per process, as ``SubprocVecEnv``), 4 in 2, 8 in 2 and 16 in 2; and n envs in this
+  process on w threads (``worker_kind="threads"``: a free thread takes the next env to step,
+  MuJoCo releasing the GIL in ``mj_step``): 2 on 2, 4 on 2 and 8 on 2;
+- one core: the same n envs (same seeds, so the same tasks and states) in one worker process,
+  stepped one after the other, for n = 2, 4, 8, 16. Each vectorised measure is given against
+  the single env and against these, which have its envs and work but one core: the second
+  ratio is the workers' own speed-up, without what the env count alone costs (the envs'
+  data leaving the core's cache, their mix of tasks);
 - PPO: ``train_ppo`` at the cpu budget's settings (4 envs), env steps per second of wall time
   from the start (scene builds and each task's first reference rollout included), in a child
   process per run, the setups taking turns ``--ppo-rounds`` times: libgomp's default wait
@@ -28,11 +33,11 @@ raw replay right after the single-env block it replays), so a slow spell of a sh
 hits every measure; each ratio is taken within a round, and the table gives the median rate,
 the median ratio and the range of the per-round ratios.
 
-Targets (issue "DexH2R"): vectorised ≥ 1.8× single; env overhead ≤ 15 % over raw physics
+Targets (issue "DexH2R"): vectorised ≥ 1.8× single (both ratios shown); env overhead ≤ 15 % over raw physics
 (single env steps/s ≥ 0.85 × raw). Usage::
 
     python benchmarks/train_speed.py [--embodiment leap_ur5e] [--steps 2000] [--rounds 3]
-        [--ppo-steps 4096] [--ppo-rounds 2]
+        [--ppo-steps 4096] [--ppo-rounds 2 (0: no PPO measures)]
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ import argparse
 import hashlib
 import multiprocessing as mp
 import os
+import pickle
 import subprocess
 import sys
 import tempfile
@@ -50,7 +56,7 @@ import zipfile
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 import mujoco
 import numpy as np
@@ -73,7 +79,10 @@ from bench.policies.dexh2r import (  # noqa: E402
 )
 from bench.policies.env import ResidualEnv  # noqa: E402
 from bench.policies.networks import DexH2RExtractor  # noqa: E402
-from bench.policies.training import make_vec_env, train_ppo  # noqa: E402
+from bench.policies.normalizer import ObservationNormalizer  # noqa: E402
+from bench.policies.training import make_vec_env, new_model, normalized_env, train_ppo  # noqa: E402
+from bench.policies.vec_env import GroupedSubprocVecEnv  # noqa: E402
+from bench.policies.worker_rollouts import collect_group  # noqa: E402
 from bench.scenes.table_top import Scene, SceneConfig, make_scene  # noqa: E402
 
 VECTORISED: Final = (
@@ -81,19 +90,29 @@ VECTORISED: Final = (
     (4, 4, "processes"),
     (4, 2, "processes"),
     (8, 2, "processes"),
+    (16, 2, "processes"),
     (2, 2, "threads"),
     (4, 2, "threads"),
     (8, 2, "threads"),
 )
 """The vectorised measures: (environments, workers, ``PPOConfig.worker_kind``)."""
 
+ONE_CORE: Final = (2, 4, 8, 16)
+"""Env counts also stepped by one worker process, one env after the other (one core), with
+the seeds, hence the tasks and states, of the vectorised measures of as many envs."""
+
 PPO_SETUPS: Final = {
-    "libgomp default wait, 4 envs in 4 workers": (None, 4, "processes"),
-    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 4 workers": ("PASSIVE", 4, "processes"),
-    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 2 workers": ("PASSIVE", 2, "processes"),
-    "OMP_WAIT_POLICY=PASSIVE, 4 envs on 2 threads": ("PASSIVE", 2, "threads"),
+    "libgomp default wait, 4 envs in 4 workers": (None, 4, "processes", "lockstep"),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 4 workers": ("PASSIVE", 4, "processes", "lockstep"),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs in 2 workers": ("PASSIVE", 2, "processes", "lockstep"),
+    "OMP_WAIT_POLICY=PASSIVE, 4 envs on 2 threads": ("PASSIVE", 2, "threads", "lockstep"),
+    "PASSIVE, 4 envs in 2 workers, collection=workers": ("PASSIVE", 2, "processes", "workers"),
 }
-"""The PPO measures: label -> (OMP_WAIT_POLICY, None: unset; workers; worker kind)."""
+"""The PPO measures: label -> (OMP_WAIT_POLICY, None: unset; workers; worker kind;
+collection)."""
+
+ROLLOUTS: Final = (4, 8)
+"""Env counts of the rollout measures (``collection="workers"``), in 2 workers and in 1."""
 
 CHILD: Final = (
     "import runpy, sys, torch; sys.argv = sys.argv[1:]; "
@@ -114,30 +133,45 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--ppo-steps", type=int, default=4096)
     parser.add_argument("--rounds", type=int, default=3, help="turns of every env measure")
-    parser.add_argument("--ppo-rounds", type=int, default=2, help="turns of each PPO setup")
+    parser.add_argument(
+        "--ppo-rounds", type=int, default=2, help="turns of each PPO setup (0: none)"
+    )
     parser.add_argument("--ppo-only", type=int, default=0, help=argparse.SUPPRESS)  # workers
     parser.add_argument("--ppo-kind", default="processes", help=argparse.SUPPRESS)
+    parser.add_argument("--ppo-collection", default="lockstep", help=argparse.SUPPRESS)
     args = parser.parse_args()
 
     if args.ppo_only:  # a child of ppo_rate: its rate on the last line
         scenes, _, make_env = training_setup(args.embodiment, args.demos)
-        print(*ppo_steps_per_s(scenes, make_env, args.ppo_steps, args.ppo_only, args.ppo_kind))
+        rate = ppo_steps_per_s(
+            scenes, make_env, args.ppo_steps, args.ppo_only, args.ppo_kind, args.ppo_collection
+        )
+        print(*rate)
         return
     # PPO first, in child processes, while this one holds no data
     ppo: dict[str, list[float]] = {label: [] for label in PPO_SETUPS}
-    digests = set()
+    digests: dict[str, set[str]] = {}  # collection -> the trained weights' digests
     for _ in range(args.ppo_rounds):
-        for label, (policy, workers, kind) in PPO_SETUPS.items():
-            rate, digest = ppo_rate(args, policy, workers, kind)
+        for label, (policy, workers, kind, collection) in PPO_SETUPS.items():
+            rate, digest = ppo_rate(args, policy, workers, kind, collection)
             ppo[label].append(rate)
-            digests.add(digest)
+            digests.setdefault(collection, set()).add(digest)
 
     scenes, tasks, make_env = training_setup(args.embodiment, args.demos)
     env = make_env(0)
     env.warm_up()  # every task's scene and reference rollout, outside the timed loops
     env.reset()
     zero = np.zeros(env.action_space.shape)
-    venvs = {(n, w, kind): make_vec_env(make_env, n, 0, w, kind) for n, w, kind in VECTORISED}
+    venvs: dict[str, VecEnv] = {
+        str((n, w, kind)): make_vec_env(make_env, n, 0, w, kind) for n, w, kind in VECTORISED
+    }
+    venvs |= {f"one core {n}": make_vec_env(make_env, n, 0, 1) for n in ONE_CORE}
+    venvs |= {
+        f"rollouts {n} in {w}": make_vec_env(make_env, n, 0, w, in_workers=True)
+        for n in ROLLOUTS
+        for w in (2, 1)
+    }
+    policy_bytes, normalize = untrained_policy(venvs[f"rollouts {ROLLOUTS[0]} in 2"], scenes)
     for venv in venvs.values():
         venv.env_method("warm_up")
         venv.reset()
@@ -147,15 +181,21 @@ def main() -> None:
     # the measures take turns, round after round, so that a slow spell of a shared machine
     # hits all of them; the ratios are taken within each round
     per_round = max(1, args.steps // args.rounds)
-    names = ("raw", "single", "independent", *map(str, VECTORISED))
+    names = ("raw", "single", "independent", *venvs)
     rates: dict[str, list[float]] = {name: [] for name in names}
-    for _ in range(args.rounds):
+    for round_index in range(args.rounds):
         single, replay = single_env_rate(env, zero, per_round)
         rates["single"].append(single)
         rates["raw"].append(raw_physics_rate(scenes, replay))
         rates["independent"].append(independent_rate(env, zero, per_round))
-        for setup, venv in venvs.items():
-            rates[str(setup)].append(vectorised_rate(venv, per_round))
+        for name, venv in venvs.items():
+            if name.startswith("rollouts"):
+                assert isinstance(venv, GroupedSubprocVecEnv)
+                first_step = round_index * per_round  # the same noise in 1 and in 2 workers
+                rate = rollout_rate(venv, policy_bytes, normalize, per_round, first_step)
+            else:
+                rate = vectorised_rate(venv, per_round)
+            rates[name].append(rate)
     for venv in venvs.values():
         venv.close()
 
@@ -163,27 +203,48 @@ def main() -> None:
         f"\n{args.embodiment}, {len(tasks)} tasks, {len(CATALOG)} catalog objects, "
         f"{args.rounds} rounds of {per_round} steps per measure"
     )
-    print(f"{'measure':<48}{'steps/s':>9}{'ratio':>7}{'ratio range':>14}  baseline")
-    rows = [
-        ("raw physics (mj_step x substeps)", "raw", "raw", "raw"),
-        ("single env (ResidualEnv.step)", "single", "raw", "raw; target >= 0.85"),
-        ("2 env copies in 2 processes, no lockstep", "independent", "single", "single"),
+    column = f"{'ratio':>7}{'ratio range':>12}  {'baseline':<28}"
+    print(f"{'measure':<48}{'steps/s':>9}{column}{column}")
+    vectorised = "; target >= 1.8"
+    rows: list[tuple[str, str, list[tuple[str, str]]]] = [
+        ("raw physics (mj_step x substeps)", "raw", [("raw", "")]),
+        ("single env (ResidualEnv.step)", "single", [("raw", "; target >= 0.85")]),
+        ("2 env copies in 2 processes, no lockstep", "independent", [("single", "")]),
+        *(
+            (f"{n} envs in 1 process (one core)", f"one core {n}", [("single", "")])
+            for n in ONE_CORE
+        ),
         *(
             (
                 f"vectorised, {n} envs {'in' if kind == 'processes' else 'on'} {w} {kind}",
                 str((n, w, kind)),
-                "single",
-                "single; target >= 1.8",
+                [("single", vectorised)]
+                + ([(f"one core {n}", vectorised)] if n in ONE_CORE else []),
             )
             for n, w, kind in VECTORISED
         ),
+        *(
+            row
+            for n in ROLLOUTS
+            for row in (
+                (
+                    f"rollouts, {n} envs in 1 worker, policy in it",
+                    f"rollouts {n} in 1",
+                    [("single", "")],
+                ),
+                (
+                    f"rollouts, {n} envs in 2 workers, policy in them",
+                    f"rollouts {n} in 2",
+                    [("single", vectorised), (f"rollouts {n} in 1", vectorised)],
+                ),
+            )
+        ),
     ]
-    for label, name, base, note in rows:
-        ratios = np.array(rates[name]) / np.array(rates[base])
-        print(
-            f"{label:<48}{np.median(rates[name]):>9.0f}{np.median(ratios):>7.2f}"
-            f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  {note}"
-        )
+    for label, name, baselines in rows:
+        columns = (ratio_columns(rates, name, base, target) for base, target in baselines)
+        print(f"{label:<48}{np.median(rates[name]):>9.0f}" + "".join(columns))
+    if not args.ppo_rounds:
+        return
     single = float(np.median(rates["single"]))
     baseline = np.array(next(iter(ppo.values())))
     print(f"PPO end to end, startup included (cpu budget; --ppo-steps {args.ppo_steps}):")
@@ -194,8 +255,57 @@ def main() -> None:
             f"{f'{ratios.min():.2f}-{ratios.max():.2f}':>14}  the first "
             f"({np.median(runs) / single:.2f} x single env)"
         )
-    same = "yes" if len(digests) == 1 else f"no: {len(digests)} different"
-    print(f"  the same policy from every PPO run (sha256 of its weights): {same}")
+    for collection, found in digests.items():
+        same = "yes" if len(found) == 1 else f"no: {len(found)} different"
+        print(f"  the same policy from every {collection} run (sha256 of its weights): {same}")
+
+
+def extractor_kwargs(scenes: dict[str, Scene]) -> dict[str, Any]:
+    """DexH2R's policy arguments: its features extractor, with the catalog's clouds."""
+    return {
+        "features_extractor_class": DexH2RExtractor,
+        "features_extractor_kwargs": {
+            "point_clouds": shape_clouds(next(iter(scenes.values())).object_scale)
+        },
+    }
+
+
+def cpu_training() -> DexH2RTraining:
+    """The cpu budget's DexH2R training settings."""
+    cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
+    return dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r")
+
+
+def untrained_policy(venv: VecEnv, scenes: dict[str, Scene]) -> tuple[bytes, ObservationNormalizer]:
+    """A fresh cpu-budget policy on ``venv``, pickled, and its (initial) normaliser: what a
+    training's first ``collection="workers"`` rollout sends to the workers."""
+    config = cpu_training()
+    env = normalized_env(venv, config)
+    model = new_model(env, config, seed=0, policy_kwargs=extractor_kwargs(scenes))
+    return pickle.dumps(model.policy), ObservationNormalizer.from_vec_normalize(env)
+
+
+def rollout_rate(
+    venv: GroupedSubprocVecEnv,
+    policy_bytes: bytes,
+    normalize: ObservationNormalizer,
+    steps: int,
+    first_step: int,
+) -> float:
+    """Env steps/s of one rollout of about ``steps`` env steps collected by ``venv``'s workers
+    (:func:`~bench.policies.worker_rollouts.collect_group`), the answers' transfer included."""
+    n_steps = max(1, steps // venv.num_envs)
+    start = time.perf_counter()
+    venv.run_in_workers(collect_group, policy_bytes, normalize, n_steps, 0, first_step)
+    return venv.num_envs * n_steps / (time.perf_counter() - start)
+
+
+def ratio_columns(rates: dict[str, list[float]], name: str, base: str, note: str) -> str:
+    """Median and range of the per-round ratios ``rates[name] / rates[base]``, then ``base``
+    and ``note`` (its target), padded to one column of the table."""
+    ratios = np.array(rates[name]) / np.array(rates[base])
+    spread = f"{ratios.min():.2f}-{ratios.max():.2f}"
+    return f"{np.median(ratios):>7.2f}{spread:>12}  {f'{base}{note}':<28}"
 
 
 def training_setup(
@@ -232,17 +342,19 @@ def ppo_steps_per_s(
     steps: int,
     workers: int,
     worker_kind: str,
+    collection: str,
 ) -> tuple[float, str]:
     """Env steps/s of ``train_ppo`` for ``steps`` steps at the cpu budget's settings on
-    ``workers`` processes or threads, and the sha256 of the trained weights. PPO rounds
-    ``steps`` up to whole rollouts of n_steps × n_envs; the rate counts the steps it ran."""
-    cpu = OmegaConf.load(CONF_DIR / "budget" / "cpu.yaml").training.dexh2r
+    ``workers`` processes or threads, collecting with ``collection``, and the sha256 of the
+    trained weights. PPO rounds ``steps`` up to whole rollouts of n_steps × n_envs; the rate
+    counts the steps it ran."""
     training = replace(
-        dataclass_from_cfg(DexH2RTraining, cpu, "budget.training.dexh2r"),
+        cpu_training(),
         total_steps=steps,
         checkpoint_every=10**6,
         workers=workers,
         worker_kind=worker_kind,
+        collection=collection,
     )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
@@ -251,12 +363,7 @@ def ppo_steps_per_s(
             make_env,
             training,
             seed=0,
-            policy_kwargs={
-                "features_extractor_class": DexH2RExtractor,
-                "features_extractor_kwargs": {
-                    "point_clouds": shape_clouds(next(iter(scenes.values())).object_scale)
-                },
-            },
+            policy_kwargs=extractor_kwargs(scenes),
             title="ppo",
             progress=False,
         )
@@ -266,14 +373,18 @@ def ppo_steps_per_s(
 
 
 def ppo_rate(
-    args: argparse.Namespace, wait_policy: str | None, workers: int, worker_kind: str
+    args: argparse.Namespace,
+    wait_policy: str | None,
+    workers: int,
+    worker_kind: str,
+    collection: str,
 ) -> tuple[float, str]:
     """:func:`ppo_steps_per_s` in a child process whose OMP_WAIT_POLICY is ``wait_policy``."""
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
     if wait_policy is not None:
         env["OMP_WAIT_POLICY"] = wait_policy
     command = [sys.executable, "-c", CHILD, __file__, "--ppo-only", str(workers)]
-    command += ["--ppo-kind", worker_kind]
+    command += ["--ppo-kind", worker_kind, "--ppo-collection", collection]
     command += ["--embodiment", args.embodiment, "--demos", str(args.demos)]
     command += ["--ppo-steps", str(args.ppo_steps)]
     child = subprocess.run(command, env=env, capture_output=True, text=True, check=True)

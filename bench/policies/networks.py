@@ -91,6 +91,14 @@ class DexH2RExtractor(BaseFeaturesExtractor):
             self._codes = (version, self.shape_encoder(self.point_clouds))
         return self._codes[1][index]
 
+    def __getstate__(self) -> dict:
+        """The module without its cached codes. A pickled copy (what a rollout worker gets)
+        starts with fresh parameter version counters, so a cached version number would no
+        longer tell whether the codes are those of the current parameters."""
+        state = super().__getstate__()
+        state["_codes"] = None
+        return state
+
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         index = observations["object_index"].reshape(-1).round().long()
         shape_codes = self.shape_codes(index)

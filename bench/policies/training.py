@@ -36,7 +36,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
+from bench.policies.normalizer import ObservationNormalizer
 from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv
+from bench.policies.worker_rollouts import ALGORITHMS
 from bench.results.stats import curve_window
 from bench.results.store import code_commit, machine, now_utc
 
@@ -48,12 +50,21 @@ UNNORMALIZED_KEYS = ("object_index",)
 EXECUTION_FIELDS = ("workers", "worker_kind")
 """PPO settings that change how fast a run trains, never its numbers (left out of its keys)."""
 
+DEFAULTS_LEFT_OUT = {"collection": "lockstep"}
+"""Settings added after runs were stored, left out of the keys at the value those runs used,
+so that their keys stand."""
+
 
 def result_settings(training: Mapping[str, Any] | None) -> dict[str, Any] | None:
-    """A training config's entries without :data:`EXECUTION_FIELDS` (None stays None)."""
+    """A training config's entries without :data:`EXECUTION_FIELDS` and without those of
+    :data:`DEFAULTS_LEFT_OUT` at their default (None stays None)."""
     if training is None:
         return None
-    return {k: v for k, v in training.items() if k not in EXECUTION_FIELDS}
+    return {
+        k: v
+        for k, v in training.items()
+        if k not in EXECUTION_FIELDS and not (k in DEFAULTS_LEFT_OUT and DEFAULTS_LEFT_OUT[k] == v)
+    }
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -70,6 +81,12 @@ class PPOConfig:
             taking the next env to step) (:mod:`bench.policies.vec_env`). ``workers`` and
             ``worker_kind`` are speed only: the numbers do not depend on them, so they stay
             out of the run and cell keys (:data:`EXECUTION_FIELDS`).
+        collection: Who runs the policy while collecting a rollout: ``"lockstep"`` (SB3's
+            PPO: this process, one policy pass for all envs per step, every env waiting for
+            the slowest) or ``"workers"`` (each worker process runs it on its own envs for the
+            whole rollout; processes only; :mod:`bench.policies.worker_rollouts`). The
+            numbers differ between the two (not with the worker count), so ``"workers"`` is
+            part of the keys; every stored run used ``"lockstep"``.
         n_steps: Steps per environment per iteration (the paper's horizon length, 32);
             the batch of an iteration is n_envs · n_steps (the paper's 32768).
         batch_size: Minibatch size of the gradient steps.
@@ -89,6 +106,7 @@ class PPOConfig:
     n_envs: int = 2
     workers: int | None = None
     worker_kind: str = "processes"
+    collection: str = "lockstep"
     n_steps: int = 512
     batch_size: int = 256
     n_epochs: int = 5
@@ -136,29 +154,6 @@ class TrainingSummary:
             "env_steps": self.env_steps,
             **{key: value for key, value in provenance.items() if value},
         }
-
-
-class ObservationNormalizer:
-    """x ↦ clip((x − μ)/√(σ² + ε), ±c) per state entry, with the training run's statistics."""
-
-    def __init__(self, stats: Mapping[str, tuple[np.ndarray, np.ndarray]], clip: float, eps: float):
-        self.stats = dict(stats)
-        self.clip = clip
-        self.eps = eps
-
-    @classmethod
-    def from_vec_normalize(cls, env: VecNormalize) -> ObservationNormalizer:
-        rms = env.obs_rms
-        return cls({k: (r.mean, r.var) for k, r in rms.items()}, env.clip_obs, env.epsilon)
-
-    def __call__(self, observation: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        out = {}
-        for key, value in observation.items():
-            if key in self.stats:
-                mean, var = self.stats[key]
-                value = np.clip((value - mean) / np.sqrt(var + self.eps), -self.clip, self.clip)
-            out[key] = np.asarray(value, np.float32)
-        return out
 
 
 class TrainedPolicy:
@@ -304,18 +299,54 @@ def make_vec_env(
     seed: int,
     workers: int | None = None,
     worker_kind: str = "processes",
+    *,
+    in_workers: bool = False,
 ) -> VecEnv:
-    """``n_envs`` environments seeded ``seed, seed+1, …``: in this process when one, else on
-    ``workers`` ``fork`` processes or threads (``worker_kind``; default: one per CPU core, at
-    most ``n_envs``). The numbers depend on neither (:mod:`bench.policies.vec_env`)."""
+    """``n_envs`` environments seeded ``seed, seed+1, …``: in this process when one (unless
+    ``in_workers``), else on ``workers`` ``fork`` processes or threads (``worker_kind``; default:
+    one per CPU core, at most ``n_envs``). The numbers depend on neither
+    (:mod:`bench.policies.vec_env`)."""
     if worker_kind not in WORKER_KINDS:
         raise ValueError(f"unknown worker_kind '{worker_kind}'; valid: {', '.join(WORKER_KINDS)}")
     fns = [partial(make_env, seed + i) for i in range(n_envs)]
-    if n_envs == 1:
+    if n_envs == 1 and not in_workers:
         return DummyVecEnv(fns)
     if workers is None:
         workers = min(n_envs, os.cpu_count() or 1)
     return WORKER_KINDS[worker_kind](fns, workers)
+
+
+def normalized_env(venv: VecEnv, config: PPOConfig) -> VecNormalize:
+    """``venv`` with its observations (all entries but :data:`UNNORMALIZED_KEYS`) and rewards
+    normalised by running statistics."""
+    keys = [k for k in venv.observation_space.spaces if k not in UNNORMALIZED_KEYS]
+    return VecNormalize(venv, norm_obs_keys=keys, gamma=config.gamma)
+
+
+def new_model(
+    env: VecNormalize, config: PPOConfig, *, seed: int, policy_kwargs: Mapping[str, Any]
+) -> PPO:
+    """A fresh PPO model of ``config`` (its :attr:`~PPOConfig.collection`'s class) on ``env``."""
+    return ALGORITHMS[config.collection](
+        "MultiInputPolicy",
+        env,
+        learning_rate=config.learning_rate,
+        n_steps=config.n_steps,
+        batch_size=config.batch_size,
+        n_epochs=config.n_epochs,
+        gamma=config.gamma,
+        gae_lambda=config.gae_lambda,
+        clip_range=config.clip_range,
+        ent_coef=config.ent_coef,
+        policy_kwargs={
+            **policy_kwargs,
+            "log_std_init": config.log_std_init,
+            "net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)},
+        },
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
 
 
 def train_ppo(
@@ -338,41 +369,39 @@ def train_ppo(
         policy_kwargs: Extra ``MultiInputPolicy`` arguments (the features extractor).
         title: Title of the learning-curve figure.
     """
+    if config.collection not in ALGORITHMS:
+        raise ValueError(
+            f"unknown collection '{config.collection}'; valid: {', '.join(ALGORITHMS)}"
+        )
+    if config.collection == "workers" and config.worker_kind != "processes":
+        raise ValueError(
+            f"collection 'workers' runs on worker processes; got worker_kind "
+            f"'{config.worker_kind}' (valid: processes)"
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.torch_threads)
-    venv = make_vec_env(make_env, config.n_envs, seed, config.workers, config.worker_kind)
-    keys = [k for k in venv.observation_space.spaces if k not in UNNORMALIZED_KEYS]
+    venv = make_vec_env(
+        make_env,
+        config.n_envs,
+        seed,
+        config.workers,
+        config.worker_kind,
+        in_workers=config.collection == "workers",
+    )
     rows: list[dict] = []
     elapsed = 0.0
     if (run_dir / "checkpoint.json").exists():
         progress_state = json.loads((run_dir / "checkpoint.json").read_text())
         env = VecNormalize.load(str(run_dir / "checkpoint_vecnormalize.pkl"), venv)
-        model = PPO.load(run_dir / "checkpoint.zip", env=env, device="cpu")
+        model = ALGORITHMS[config.collection].load(
+            run_dir / "checkpoint.zip", env=env, device="cpu"
+        )
         rows = pd.read_csv(run_dir / "curves.csv").to_dict("records")[: progress_state["rows"]]
         elapsed = float(progress_state["wall_s"])
         log.info("resuming %s at %d env steps", run_dir, model.num_timesteps)
     else:
-        env = VecNormalize(venv, norm_obs_keys=keys, gamma=config.gamma)
-        model = PPO(
-            "MultiInputPolicy",
-            env,
-            learning_rate=config.learning_rate,
-            n_steps=config.n_steps,
-            batch_size=config.batch_size,
-            n_epochs=config.n_epochs,
-            gamma=config.gamma,
-            gae_lambda=config.gae_lambda,
-            clip_range=config.clip_range,
-            ent_coef=config.ent_coef,
-            policy_kwargs={
-                **policy_kwargs,
-                "log_std_init": config.log_std_init,
-                "net_arch": {"pi": list(config.net_arch), "vf": list(config.net_arch)},
-            },
-            seed=seed,
-            device="cpu",
-            verbose=0,
-        )
+        env = normalized_env(venv, config)
+        model = new_model(env, config, seed=seed, policy_kwargs=policy_kwargs)
     remaining = max(0, config.total_steps - model.num_timesteps)
     bar = tqdm(
         total=config.total_steps,

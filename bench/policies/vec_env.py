@@ -17,6 +17,10 @@ time, and the threads contend only for the Python around it (observation, reward
 bookkeeping). No pipes, no pickling, one copy of every scene. It returns what
 :class:`GroupedSubprocVecEnv` returns, as long as the environments share no mutable state
 (ours share compiled models only, which stepping reads).
+
+:meth:`GroupedSubprocVecEnv.run_in_workers` runs a function in every worker on its
+:class:`WorkerGroup` (its envs and their latest observations), such as a whole rollout of
+``collection="workers"`` (:mod:`bench.policies.worker_rollouts`).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from __future__ import annotations
 import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
 from itertools import pairwise
 from multiprocessing.connection import Connection
 from typing import Any
@@ -41,7 +46,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 StepAnswer = tuple[Any, float, bool, dict, dict]
-"""One env's answer to a step (:func:`_step`): ``(obs, reward, done, info, reset_info)``."""
+"""One env's answer to a step (:func:`step_env`): ``(obs, reward, done, info, reset_info)``."""
 
 
 def env_groups(n_envs: int, workers: int) -> list[range]:
@@ -52,7 +57,7 @@ def env_groups(n_envs: int, workers: int) -> list[range]:
     return [range(int(start), int(stop)) for start, stop in pairwise(bounds)]
 
 
-def _step(env: gym.Env, action: np.ndarray, reset_info: dict) -> StepAnswer:
+def step_env(env: gym.Env, action: np.ndarray, reset_info: dict) -> StepAnswer:
     """One SB3 VecEnv step of ``env``: ``(obs, reward, done, info, reset_info)``, where
     ``reset_info`` is that of the env's latest reset (``SubprocVecEnv``'s workers do the same)."""
     observation, reward, terminated, truncated, info = env.step(action)
@@ -64,45 +69,71 @@ def _step(env: gym.Env, action: np.ndarray, reset_info: dict) -> StepAnswer:
     return observation, reward, done, info, reset_info
 
 
-def _worker(remote: Connection, parent: Connection, env_fns: CloudpickleWrapper) -> None:
+@dataclass
+class WorkerGroup:
+    """A worker process's environments, with their latest observations and reset infos.
+
+    Attributes:
+        start: The index of the first env among all the vectorised env's.
+        envs: The group's environments, in env order.
+        observations: Each env's observation after its latest reset or step.
+        reset_infos: Each env's info of its latest reset.
+    """
+
+    start: int
+    envs: list[gym.Env]
+    observations: list[Any] = field(default_factory=list)
+    reset_infos: list[dict] = field(default_factory=list)
+
+
+def _worker(
+    remote: Connection, parent: Connection, env_fns: CloudpickleWrapper, start: int
+) -> None:
     """Serves one group's commands: ``(command, data)`` in, the group's list of answers out."""
     parent.close()
-    envs: list[gym.Env] = [make() for make in env_fns.var]
-    reset_infos: list[dict] = [{} for _ in envs]
+    group = WorkerGroup(start, [make() for make in env_fns.var])
+    group.reset_infos = [{} for _ in group.envs]
     while True:
         try:
             command, data = remote.recv()
         except (EOFError, KeyboardInterrupt):
             break
         if command == "step":
-            steps = [_step(*args) for args in zip(envs, data, reset_infos, strict=True)]
-            reset_infos = [step[-1] for step in steps]
+            steps = [
+                step_env(*args) for args in zip(group.envs, data, group.reset_infos, strict=True)
+            ]
+            group.observations = [step[0] for step in steps]
+            group.reset_infos = [step[-1] for step in steps]
             remote.send(steps)
         elif command == "reset":
             answers = []
-            for env, (seed, options) in zip(envs, data, strict=True):
+            for env, (seed, options) in zip(group.envs, data, strict=True):
                 answers.append(env.reset(seed=seed, **({"options": options} if options else {})))
-            reset_infos = [info for _, info in answers]
+            group.observations = [obs for obs, _ in answers]
+            group.reset_infos = [info for _, info in answers]
             remote.send(answers)
+        elif command == "run":
+            function, args = data
+            remote.send(function(group, *args))
         elif command == "env_method":
             local, name, args, kwargs = data
-            remote.send([envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in local])
+            remote.send([group.envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in local])
         elif command == "get_attr":
             local, name = data
             try:
-                remote.send([envs[i].get_wrapper_attr(name) for i in local])
+                remote.send([group.envs[i].get_wrapper_attr(name) for i in local])
             except AttributeError as error:  # re-raised by the parent (VecEnv.has_attr)
                 remote.send(error)
         elif command == "set_attr":
             local, name, value = data
-            remote.send([setattr(envs[i], name, value) for i in local])
+            remote.send([setattr(group.envs[i], name, value) for i in local])
         elif command == "is_wrapped":
             local, wrapper = data
-            remote.send([is_wrapped(envs[i], wrapper) for i in local])
+            remote.send([is_wrapped(group.envs[i], wrapper) for i in local])
         elif command == "spaces":
-            remote.send((envs[0].observation_space, envs[0].action_space))
+            remote.send((group.envs[0].observation_space, group.envs[0].action_space))
         elif command == "close":
-            for env in envs:
+            for env in group.envs:
                 env.close()
             remote.close()
             break
@@ -147,7 +178,9 @@ class GroupedSubprocVecEnv(VecEnv):
         for group in self.groups:
             remote, work_remote = context.Pipe()
             fns = CloudpickleWrapper([env_fns[i] for i in group])
-            process = context.Process(target=_worker, args=(work_remote, remote, fns), daemon=True)
+            process = context.Process(
+                target=_worker, args=(work_remote, remote, fns, group.start), daemon=True
+            )
             process.start()
             work_remote.close()
             self.remotes.append(remote)
@@ -192,6 +225,13 @@ class GroupedSubprocVecEnv(VecEnv):
         for remote in self.remotes:
             remote.close()
         self.closed = True
+
+    def run_in_workers(self, function: Callable[..., Any], *args: Any) -> list[Any]:
+        """``function(group, *args)`` in every worker on its :class:`WorkerGroup`, at once;
+        the answers in worker order. ``function`` must be importable (it is pickled by name)."""
+        for remote in self.remotes:
+            remote.send(("run", (function, args)))
+        return [remote.recv() for remote in self.remotes]
 
     def _ask(self, command: str, indices: VecEnvIndices, *data: Any) -> list[Any]:
         """``command`` for the envs ``indices``, routed to their workers; answers in env order."""
@@ -252,7 +292,7 @@ class ThreadedVecEnv(DummyVecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         self.pending = [
-            self.pool.submit(_step, env, action, reset_info)
+            self.pool.submit(step_env, env, action, reset_info)
             for env, action, reset_info in zip(self.envs, actions, self.reset_infos, strict=True)
         ]
 

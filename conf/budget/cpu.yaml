@@ -15,6 +15,10 @@ training:
     # processes (fork workers) or threads (every env in the training process): the same
     # policy either way, and the same PPO speed on 2 cores (benchmarks/train_speed.py)
     worker_kind: processes
+    # lockstep (SB3: the policy in the training process, every env stepping once per policy
+    # pass) or workers (each worker process runs the policy on its envs for a whole rollout;
+    # other numbers than lockstep's; bench.policies.worker_rollouts). Every stored run: lockstep
+    collection: lockstep
     n_steps: 256
     batch_size: 256
     n_epochs: 5

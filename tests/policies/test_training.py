@@ -15,7 +15,6 @@ from dataclasses import asdict, replace
 from functools import partial
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
@@ -28,17 +27,16 @@ from bench.paths import CONF_DIR, cache_dir
 from bench.policies import dexh2r as dexh2r_module
 from bench.policies.training import (
     ObservationNormalizer,
-    PPOConfig,
     TrainingSummary,
     converged_iteration,
     is_finished,
     load_summary,
     result_settings,
-    train_ppo,
 )
 from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import ResultsStore, code_commit, machine
 from tests.eval import FAST_DATA, FAST_SCENE
+from tests.policies import TINY, TinyEnv, train_tiny
 
 RUN_FILES = (
     "policy.zip",
@@ -111,65 +109,6 @@ def test_smoke_training_end_to_end(tmp_path, monkeypatch):
         normalizer = pickle.load(handle)
     assert isinstance(normalizer, ObservationNormalizer)
     assert "object_index" not in normalizer.stats and "human_trajectory" in normalizer.stats
-
-
-class TinyEnv(gym.Env):
-    """Episodes of 8 steps on a Dict state with an index entry; reports episode metrics."""
-
-    def __init__(self, seed: int):
-        self.observation_space = gym.spaces.Dict(
-            {
-                "object_index": gym.spaces.Box(-np.inf, np.inf, (1,), np.float32),
-                "x": gym.spaces.Box(-np.inf, np.inf, (3,), np.float32),
-            }
-        )
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self._rng = np.random.default_rng(seed)
-        self._t = 0
-
-    def _observation(self):
-        return {
-            "object_index": np.array([3.0], np.float32),
-            "x": self._rng.normal(5.0, 2.0, 3).astype(np.float32),
-        }
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self._t = 0
-        return self._observation(), {}
-
-    def step(self, action):
-        self._t += 1
-        reward = -float(np.square(action).sum())
-        done = self._t >= 8
-        info = {}
-        if done:
-            info["episode_metrics"] = {
-                "sr_grasp": 1.0,
-                "sr_follow": float(reward > -0.5),
-                "length": 8.0,
-                "unstable": 0.0,
-                "reward/tiny": reward,
-            }
-        return self._observation(), reward, False, done, info
-
-
-TINY = PPOConfig(
-    total_steps=128,
-    n_envs=1,
-    n_steps=32,
-    batch_size=32,
-    n_epochs=1,
-    checkpoint_every=1,
-    net_arch=(16,),
-    torch_threads=1,
-)
-
-
-def train_tiny(run_dir: Path, config: PPOConfig):
-    return train_ppo(
-        run_dir, partial(TinyEnv), config, seed=0, policy_kwargs={}, title="tiny", progress=False
-    )
 
 
 def test_a_run_writes_its_files_and_summary(tmp_path):
@@ -287,31 +226,6 @@ def test_converged_iteration(sr_follow, kwargs, expected):
 def test_converged_iteration_reports_the_iteration_column():
     frame = pd.DataFrame({"iteration": [11, 12, 13], "sr_follow": [0.0, 1.0, 1.0]})
     assert converged_iteration(frame, window=1) == 12
-
-
-def test_normaliser_standardises_and_clips_every_entry_but_the_index():
-    stats = {
-        "x": (np.array([1.0, 2.0, -1.0]), np.array([4.0, 1.0, 0.25])),
-    }
-    normalizer = ObservationNormalizer(stats, clip=5.0, eps=0.0)
-    observation = {
-        "object_index": np.array([7.0]),
-        "x": np.array([5.0, 3.0, 9.0]),
-    }
-    out = normalizer(observation)
-    # (5 − 1)/√4 = 2, (3 − 2)/√1 = 1, (9 + 1)/√0.25 = 20 → clipped to 5
-    np.testing.assert_array_equal(out["x"], np.array([2.0, 1.0, 5.0], np.float32))
-    np.testing.assert_array_equal(out["object_index"], np.array([7.0], np.float32))
-    assert {k: v.dtype for k, v in out.items()} == dict.fromkeys(observation, np.float32)
-
-
-def test_normaliser_adds_epsilon_to_the_variance():
-    normalizer = ObservationNormalizer({"x": (np.zeros(2), np.array([0.0, 3.0]))}, 10.0, 1e-2)
-    out = normalizer({"x": np.array([0.5, -3.0])})
-    # 0.5/√0.01 = 5, −3/√3.01
-    np.testing.assert_allclose(out["x"], [5.0, -3.0 / np.sqrt(3.01)], rtol=1e-6)
-    out = normalizer({"x": np.array([-1.0, 0.0])})
-    np.testing.assert_array_equal(out["x"], np.array([-10.0, 0.0], np.float32))  # −1/0.1 = −10
 
 
 def test_publishing_keeps_a_stored_record_of_the_same_run(tmp_path):
