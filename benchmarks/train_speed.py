@@ -1,8 +1,11 @@
 """Throughput of DexH2R's training environment and of PPO end to end, against raw physics.
 
 Measured in one run on one embodiment, on the same tasks (train demonstrations with their
-Position primitives), all with zero residual actions except the PPO row:
+Position primitives), all with zero residual actions except the rollout and PPO rows:
 
+- compute loop: a loop of small numpy products that stays in a core's cache, in one process
+  and in two at once: how far the machine's two cores scale on their own (a shared VM's
+  second core can be much less than a core);
 - raw physics: ``mj_step`` × substeps on the scene's model, with the servo targets of the
   environment's steps replayed (no observation, reward or bookkeeping);
 - single env: ``ResidualEnv.step`` in this process (DummyVecEnv of 1);
@@ -19,13 +22,17 @@ Position primitives), all with zero residual actions except the PPO row:
   the single env and against these, which have its envs and work but one core: the second
   ratio is the workers' own speed-up, without what the env count alone costs (the envs'
   data leaving the core's cache, their mix of tasks);
+- rollouts: ``collection="workers"``'s collection alone (:func:`collect_group` in every
+  worker, an untrained cpu-budget policy in each, no per-step waiting), 4 and 8 envs in 2
+  workers and in 1 (the same envs, steps and noise);
 - PPO: ``train_ppo`` at the cpu budget's settings (4 envs), env steps per second of wall time
   from the start (scene builds and each task's first reference rollout included), in a child
   process per run, the setups taking turns ``--ppo-rounds`` times: libgomp's default wait
   policy (idle OpenMP threads spin a while before they sleep; OMP_WAIT_POLICY unset, and the
   child loads torch before bench) with 4 workers; ``OMP_WAIT_POLICY=PASSIVE`` (what importing
-  bench sets) with 4 workers; PASSIVE with 2 workers; and PASSIVE with 2 threads. Every run
-  must train the same policy (the sha256 of its weights is compared).
+  bench sets) with 4 workers; PASSIVE with 2 workers; PASSIVE with 2 threads; and PASSIVE
+  with 2 workers collecting (``collection="workers"``). Every run of a collection must train
+  the same policy (the sha256 of its weights is compared).
 
 Every env is warmed up first (:meth:`ResidualEnv.warm_up`: scenes and reference rollouts).
 The env measures take turns in ``--rounds`` rounds of ``--steps / --rounds`` steps each (the
@@ -53,6 +60,7 @@ import tempfile
 import time
 import warnings
 import zipfile
+from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -181,13 +189,15 @@ def main() -> None:
     # the measures take turns, round after round, so that a slow spell of a shared machine
     # hits all of them; the ratios are taken within each round
     per_round = max(1, args.steps // args.rounds)
-    names = ("raw", "single", "independent", *venvs)
+    names = ("kernel 1", "kernel 2", "raw", "single", "independent", *venvs)
     rates: dict[str, list[float]] = {name: [] for name in names}
     for round_index in range(args.rounds):
         single, replay = single_env_rate(env, zero, per_round)
         rates["single"].append(single)
         rates["raw"].append(raw_physics_rate(scenes, replay))
         rates["independent"].append(independent_rate(env, zero, per_round))
+        rates["kernel 1"].append(kernel_rate())
+        rates["kernel 2"].append(forked_total(kernel_rate, 2))
         for name, venv in venvs.items():
             if name.startswith("rollouts"):
                 assert isinstance(venv, GroupedSubprocVecEnv)
@@ -207,6 +217,8 @@ def main() -> None:
     print(f"{'measure':<48}{'steps/s':>9}{column}{column}")
     vectorised = "; target >= 1.8"
     rows: list[tuple[str, str, list[tuple[str, str]]]] = [
+        ("compute loop, 1 process (iterations/s)", "kernel 1", [("kernel 1", "")]),
+        ("compute loop, 2 processes at once", "kernel 2", [("kernel 1", "; the cores' bound")]),
         ("raw physics (mj_step x substeps)", "raw", [("raw", "")]),
         ("single env (ResidualEnv.step)", "single", [("raw", "; target >= 0.85")]),
         ("2 env copies in 2 processes, no lockstep", "independent", [("single", "")]),
@@ -424,24 +436,42 @@ def raw_physics_rate(scenes: dict[str, Scene], replay: Replay) -> float:
     return len(replay) / elapsed
 
 
-def independent_rate(env: ResidualEnv, action: np.ndarray, steps: int, copies: int = 2) -> float:
-    """Summed steps/s of ``copies`` forked copies of ``env``, each reset with its own seed and
-    stepped ``steps`` times on its own: no pipes and no waiting for each other, the bound that
-    lockstep workers approach."""
+def forked_total(work: Callable[[int], float], copies: int) -> float:
+    """The sum of ``work(i)`` for i < ``copies``, run at once in forked processes."""
     context = mp.get_context("fork")
     queue = context.Queue()
-
-    def run(seed: int) -> None:
-        env.reset(seed=seed)
-        queue.put(single_env_rate(env, action, steps)[0])
-
-    processes = [context.Process(target=run, args=(seed,)) for seed in range(copies)]
+    processes = [context.Process(target=lambda i=i: queue.put(work(i))) for i in range(copies)]
     for process in processes:
         process.start()
     total = sum(queue.get() for _ in processes)
     for process in processes:
         process.join()
     return total
+
+
+def independent_rate(env: ResidualEnv, action: np.ndarray, steps: int, copies: int = 2) -> float:
+    """Summed steps/s of ``copies`` forked copies of ``env``, each reset with its own seed and
+    stepped ``steps`` times on its own: no pipes and no waiting for each other, the bound that
+    lockstep workers approach."""
+
+    def run(seed: int) -> float:
+        env.reset(seed=seed)
+        return single_env_rate(env, action, steps)[0]
+
+    return forked_total(run, copies)
+
+
+def kernel_rate(_: int = 0, seconds: float = 1.0) -> float:
+    """Iterations/s of a compute loop that stays in a core's cache (8 × 8 products in numpy,
+    no MuJoCo): what one core does alone, or each of two at once."""
+    matrix = np.full((8, 8), 0.1)
+    iterations = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(100):
+            matrix = np.tanh(matrix @ matrix)
+        iterations += 100
+    return iterations / (time.perf_counter() - start)
 
 
 def vectorised_rate(venv: VecEnv, steps: int) -> float:
