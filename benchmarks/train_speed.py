@@ -10,7 +10,7 @@ Position primitives), all with zero residual actions except the rollout and PPO 
   environment's steps replayed (no observation, reward or bookkeeping);
 - single env: ``ResidualEnv.step`` in this process (DummyVecEnv of 1);
 - independent copies: 2 forked copies of the single env stepping on their own (no pipes, no
-  waiting for each other), the bound of the vectorised measures on 2 cores;
+  waiting for each other);
 - vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
   worker steps its group of envs in turn, and the workers wait for each other every step, so
   a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
@@ -40,8 +40,8 @@ raw replay right after the single-env block it replays), so a slow spell of a sh
 hits every measure; each ratio is taken within a round, and the table gives the median rate,
 the median ratio and the range of the per-round ratios.
 
-Targets (issue "DexH2R"): vectorised ≥ 1.8× single (both ratios shown); env overhead ≤ 15 % over raw physics
-(single env steps/s ≥ 0.85 × raw). Usage::
+Targets (issue "DexH2R"): vectorised ≥ 1.8× single (both ratios shown); env overhead ≤ 15 %
+over raw physics (single env steps/s ≥ 0.85 × raw). Usage::
 
     python benchmarks/train_speed.py [--embodiment leap_ur5e] [--steps 2000] [--rounds 3]
         [--ppo-steps 4096] [--ppo-rounds 2 (0: no PPO measures)]
@@ -451,8 +451,7 @@ def forked_total(work: Callable[[int], float], copies: int) -> float:
 
 def independent_rate(env: ResidualEnv, action: np.ndarray, steps: int, copies: int = 2) -> float:
     """Summed steps/s of ``copies`` forked copies of ``env``, each reset with its own seed and
-    stepped ``steps`` times on its own: no pipes and no waiting for each other, the bound that
-    lockstep workers approach."""
+    stepped ``steps`` times on its own: no pipes and no waiting for each other."""
 
     def run(seed: int) -> float:
         env.reset(seed=seed)

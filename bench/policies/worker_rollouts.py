@@ -117,9 +117,10 @@ def collect_group(
     policy.set_training_mode(False)
     box = policy.action_space
     assert isinstance(box, spaces.Box)
-    columns: dict[str, list[list[Any]]] = {name: [] for name in STEP_FIELDS}
+    columns: dict[str, list[list[Any]]] = {name: [] for name in STEP_FIELDS}  # [t][env]
     for t in range(n_steps):
-        row: dict[str, list[Any]] = {name: [] for name in STEP_FIELDS}
+        for column in columns.values():
+            column.append([])
         for i, env in enumerate(group.envs):
             observation = normalize(group.observations[i])
             torch.manual_seed(noise_seed(seed, group.start + i, first_step + t))
@@ -143,9 +144,7 @@ def collect_group(
                 "infos": info,
             }
             for name, entry in entries.items():
-                row[name].append(entry)
-        for name, entries_of_step in row.items():
-            columns[name].append(entries_of_step)
+                columns[name][-1].append(entry)
     keys = list(group.observations[0])
     return GroupRollout(
         **{
