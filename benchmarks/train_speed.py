@@ -24,7 +24,9 @@ Position primitives), all with zero residual actions except the rollout and PPO 
   data leaving the core's cache, their mix of tasks);
 - rollouts: ``collection="workers"``'s collection alone (:func:`collect_group` in every
   worker, an untrained cpu-budget policy in each, no per-step waiting), 4 and 8 envs in 2
-  workers and in 1 (the same envs, steps and noise);
+  workers and in 1 (the same envs, steps and noise), and the single env's rollout (the same
+  env and its policy, in 1 worker): a rollout step includes the policy's pass, so its
+  baselines are these, not the single env;
 - PPO: ``train_ppo`` at the cpu budget's settings (4 envs), env steps per second of wall time
   from the start (scene builds and each task's first reference rollout included), in a child
   process per run, the setups taking turns ``--ppo-rounds`` times: libgomp's default wait
@@ -40,7 +42,8 @@ raw replay right after the single-env block it replays), so a slow spell of a sh
 hits every measure; each ratio is taken within a round, and the table gives the median rate,
 the median ratio and the range of the per-round ratios.
 
-Targets (issue "DexH2R"): vectorised ≥ 1.8× single (both ratios shown); env overhead ≤ 15 %
+Targets (issue "DexH2R"): vectorised ≥ 1.8× single (both ratios shown; for the rollouts,
+the single env's rollout and the same envs' in 1 worker); env overhead ≤ 15 %
 over raw physics (single env steps/s ≥ 0.85 × raw). Usage::
 
     python benchmarks/train_speed.py [--embodiment leap_ur5e] [--steps 2000] [--rounds 3]
@@ -122,6 +125,9 @@ collection)."""
 ROLLOUTS: Final = (4, 8)
 """Env counts of the rollout measures (``collection="workers"``), in 2 workers and in 1."""
 
+SINGLE_ROLLOUT: Final = "rollouts 1 in 1"
+"""The single env's rollout measure: the single env's seed and task, its policy in 1 worker."""
+
 CHILD: Final = (
     "import runpy, sys, torch; sys.argv = sys.argv[1:]; "
     "runpy.run_path(sys.argv[0], run_name='__main__')"
@@ -179,6 +185,7 @@ def main() -> None:
         for n in ROLLOUTS
         for w in (2, 1)
     }
+    venvs[SINGLE_ROLLOUT] = make_vec_env(make_env, 1, 0, 1, in_workers=True)
     policy_bytes, normalize = untrained_policy(venvs[f"rollouts {ROLLOUTS[0]} in 2"], scenes)
     for venv in venvs.values():
         venv.env_method("warm_up")
@@ -235,6 +242,7 @@ def main() -> None:
             )
             for n, w, kind in VECTORISED
         ),
+        ("rollouts, single env in 1 worker, policy in it", SINGLE_ROLLOUT, [("single", "")]),
         *(
             row
             for n in ROLLOUTS
@@ -247,7 +255,7 @@ def main() -> None:
                 (
                     f"rollouts, {n} envs in 2 workers, policy in them",
                     f"rollouts {n} in 2",
-                    [("single", vectorised), (f"rollouts {n} in 1", vectorised)],
+                    [(SINGLE_ROLLOUT, vectorised), (f"rollouts {n} in 1", vectorised)],
                 ),
             )
         ),
