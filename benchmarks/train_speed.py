@@ -11,6 +11,9 @@ Position primitives), all with zero residual actions except the rollout and PPO 
 - single env: ``ResidualEnv.step`` in this process (DummyVecEnv of 1);
 - independent copies: 2 forked copies of the single env stepping on their own (no pipes, no
   waiting for each other);
+- round trip: the time of a tiny request to a worker process and its answer (``get_attr``),
+  back to back and after both sides slept 5 ms: what a lockstep step pays in pipes and
+  wake-ups on top of stepping;
 - vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
   worker steps its group of envs in turn, and the workers wait for each other every step, so
   a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
@@ -125,6 +128,9 @@ collection)."""
 ROLLOUTS: Final = (4, 8)
 """Env counts of the rollout measures (``collection="workers"``), in 2 workers and in 1."""
 
+ROUND_TRIPS: Final = 200
+"""Requests per round-trip measure."""
+
 SINGLE_ROLLOUT: Final = "rollouts 1 in 1"
 """The single env's rollout measure: the single env's seed and task, its policy in 1 worker."""
 
@@ -213,6 +219,7 @@ def main() -> None:
             else:
                 rate = vectorised_rate(venv, per_round)
             rates[name].append(rate)
+    round_trips = {pause: round_trip_us(venvs["one core 2"], pause) for pause in (0.0, 0.005)}
     for venv in venvs.values():
         venv.close()
 
@@ -263,6 +270,10 @@ def main() -> None:
     for label, name, baselines in rows:
         columns = (ratio_columns(rates, name, base, target) for base, target in baselines)
         print(f"{label:<48}{np.median(rates[name]):>9.0f}" + "".join(columns))
+    print(
+        f"round trip to a worker (get_attr): {round_trips[0.0]:.0f} us back to back, "
+        f"{round_trips[0.005]:.0f} us after 5 ms asleep (medians of {ROUND_TRIPS})"
+    )
     if not args.ppo_rounds:
         return
     single = float(np.median(rates["single"]))
@@ -479,6 +490,18 @@ def kernel_rate(_: int = 0, seconds: float = 1.0) -> float:
             matrix = np.tanh(matrix @ matrix)
         iterations += 100
     return iterations / (time.perf_counter() - start)
+
+
+def round_trip_us(venv: VecEnv, pause: float) -> float:
+    """Median µs of ``ROUND_TRIPS`` tiny requests to ``venv``'s first worker (``get_attr``),
+    each after both processes slept ``pause`` s."""
+    times = []
+    for _ in range(ROUND_TRIPS):
+        time.sleep(pause)
+        start = time.perf_counter()
+        venv.get_attr("render_mode", indices=[0])
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)) * 1e6
 
 
 def vectorised_rate(venv: VecEnv, steps: int) -> float:
