@@ -12,8 +12,8 @@ Position primitives), all with zero residual actions except the rollout and PPO 
 - independent copies: 2 forked copies of the single env stepping on their own (no pipes, no
   waiting for each other);
 - round trip: the time of a tiny request to a worker process and its answer (``get_attr``),
-  back to back and after both sides slept 5 ms: what a lockstep step pays in pipes and
-  wake-ups on top of stepping;
+  back to back and after both sides slept 5 ms: the wake-ups and pipe transfers that a
+  lockstep step pays on top of stepping (without pickling its actions and answers);
 - vectorised: n envs in w ``fork`` worker processes on the 2 cores (``make_vec_env``; each
   worker steps its group of envs in turn, and the workers wait for each other every step, so
   a batch takes as long as its slowest group, whose cost varies with contact): 2 in 2, 4 in 4
