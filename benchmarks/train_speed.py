@@ -339,11 +339,11 @@ def ratio_columns(rates: dict[str, list[float]], name: str, base: str, note: str
 
 
 def training_setup(
-    embodiment: str, num_demos: int | None
+    embodiment: str, num_demos: int | None, scene_config: SceneConfig | None = None
 ) -> tuple[dict[str, Scene], list, partial[ResidualEnv]]:
     """``num_demos`` train demonstrations (a fixed draw; None: the first of each object):
-    their scenes, tasks and env factory."""
-    scene_config = SceneConfig()
+    their scenes (``scene_config``, default the benchmark's), tasks and env factory."""
+    scene_config = scene_config or SceneConfig()
     demos = list(prepare_data(embodiment, DataConfig()).train)
     if num_demos is None:
         demos = list({d.object_name: d for d in reversed(demos)}.values())

@@ -44,7 +44,7 @@ from bench.policies.training import result_settings
 from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import code_commit, machine, now_utc
 from bench.retargeters.kinematics import RobotKinematics
-from bench.scenes.table_top import Scene, SceneConfig, make_scene
+from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
 
 class EmptyCellError(BenchError, ValueError):
@@ -123,7 +123,7 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
         "method_config": dict(setup.methods.get(cell.method, {})),
         "method_origin": method_origin(cell.method),
         "data": asdict(setup.data),
-        "scene": asdict(setup.scene),
+        "scene": scene_settings(setup.scene),
         "eval": asdict(setup.eval),
         "budget": {
             "name": setup.budget.name,

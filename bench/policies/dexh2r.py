@@ -46,9 +46,10 @@ from bench.policies.training import (
     load_summary,
     result_settings,
     train_ppo,
+    training_scene,
 )
 from bench.retargeters.kinematics import RobotKinematics
-from bench.scenes.table_top import Scene, SceneConfig, make_scene
+from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
 if TYPE_CHECKING:
     from bench.eval.methods import MethodContext
@@ -220,7 +221,7 @@ def train_dexh2r(
         "method": asdict(config),
         "training": result_settings(asdict(training)),
         "data": asdict(data_config),
-        "scene": asdict(scene_config),
+        "scene": scene_settings(scene_config),
         "eval": asdict(eval_config),
         "seed": context.seed,
     }
@@ -236,8 +237,9 @@ def train_dexh2r(
                 rng = np.random.default_rng(context.seed)
                 picks = sorted(rng.choice(len(demos), training.max_train_demos, replace=False))
                 demos = [demos[i] for i in picks]
+            train_scene = training_scene(training, scene_config, "dexh2r")
             scenes = {
-                name: make_scene(embodiment, name, config=scene_config, share_model=True)
+                name: make_scene(embodiment, name, config=train_scene, share_model=True)
                 for name in sorted({d.object_name for d in demos})
             }
             tasks, excluded = training_tasks(demos, scenes)
@@ -256,7 +258,7 @@ def train_dexh2r(
                 embodiment=embodiment,
                 tasks=tasks,
                 config=residual,
-                scene_config=scene_config,
+                scene_config=train_scene,
                 eval_config=eval_config,
                 reference_tips=_cached_references(run_dir, tasks, scenes, residual, progress),
             )

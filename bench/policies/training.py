@@ -20,10 +20,10 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -37,7 +37,7 @@ from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
-from bench.config import require
+from bench.config import ConfigError, InvalidValue, require
 from bench.fingerprint import code_fingerprint
 from bench.policies.normalizer import ObservationNormalizer
 from bench.policies.storage import (
@@ -52,6 +52,7 @@ from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv
 from bench.policies.worker_rollouts import ALGORITHMS
 from bench.results.stats import curve_window
 from bench.results.store import code_commit, machine, now_utc
+from bench.scenes.table_top import SceneConfig
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +62,10 @@ UNNORMALIZED_KEYS = ("object_index",)
 EXECUTION_FIELDS = ("workers", "worker_kind")
 """PPO settings that change how fast a run trains, never its numbers (left out of its keys)."""
 
-DEFAULTS_LEFT_OUT = {"collection": "lockstep"}
+DEFAULTS_LEFT_OUT: dict[str, Any] = {
+    "collection": "lockstep",
+    "physics": {"timestep": None, "jacobian": None, "collision": None},
+}
 """Settings added after runs were stored, left out of the keys at the value those runs used,
 so that their keys stand."""
 
@@ -76,6 +80,36 @@ def result_settings(training: Mapping[str, Any] | None) -> dict[str, Any] | None
         for k, v in training.items()
         if k not in EXECUTION_FIELDS and not (k in DEFAULTS_LEFT_OUT and DEFAULTS_LEFT_OUT[k] == v)
     }
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainingPhysics:
+    """Physics of the training envs where it differs from the scene's; evaluation keeps the scene's.
+
+    Every field left None is the scene's (``conf/scene``). A policy trained on cheaper physics
+    is still evaluated on the benchmark's, so the comparison with the other methods stays
+    fair; ``benchmarks/training_physics.py`` measures what each setting saves, and
+    ``docs/performance.md`` shows a policy trained on it against one trained on the scene's.
+
+    Attributes:
+        timestep: Physics step (s); it must divide the control period. Fewer substeps per
+            control step: 4 ms takes 25 instead of 2 ms's 50.
+        jacobian: MuJoCo's constraint Jacobian, ``dense`` or ``sparse`` (``auto``: dense below
+            60 DoFs). The same constraints; sparse is faster for these models.
+        collision: ``hull`` or ``coacd`` object collision.
+    """
+
+    timestep: float | None = None
+    jacobian: Literal["auto", "dense", "sparse"] | None = None
+    collision: Literal["coacd", "hull"] | None = None
+
+    def __post_init__(self) -> None:
+        require(
+            self.timestep is None or self.timestep > 0,
+            "timestep",
+            self.timestep,
+            "null (the scene's) or a physics step > 0 s",
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -111,6 +145,7 @@ class PPOConfig:
         net_arch: Hidden sizes of the actor and critic MLPs after the encoders.
         checkpoint_every: Iterations between checkpoints.
         torch_threads: Threads torch uses for the gradient steps.
+        physics: The training envs' physics (:class:`TrainingPhysics`; default: the scene's).
     """
 
     total_steps: int = 1_000_000
@@ -130,6 +165,7 @@ class PPOConfig:
     net_arch: tuple[int, ...] = (256, 128)
     checkpoint_every: int = 10
     torch_threads: int = 2
+    physics: TrainingPhysics = field(default_factory=TrainingPhysics)
 
     def __post_init__(self) -> None:
         for key in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs"):
@@ -165,6 +201,21 @@ class PPOConfig:
             list(self.net_arch),
             "a non-empty list of layer sizes >= 1",
         )
+
+
+def training_scene(training: PPOConfig, scene: SceneConfig, method: str) -> SceneConfig:
+    """The scene config of ``method``'s training envs: ``scene`` with ``training.physics``'s
+    non-None fields.
+
+    Raises:
+        ConfigError: a training physics the scene rejects (a timestep that doesn't divide
+            its control period), named ``budget.training.<method>.physics.<key>``.
+    """
+    changes = {k: v for k, v in asdict(training.physics).items() if v is not None}
+    try:
+        return replace(scene, **changes)
+    except InvalidValue as exc:
+        raise ConfigError(f"budget.training.{method}.physics.{exc}") from exc
 
 
 @dataclass(frozen=True)

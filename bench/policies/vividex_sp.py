@@ -83,11 +83,12 @@ from bench.policies.training import (
     load_summary,
     result_settings,
     train_ppo,
+    training_scene,
 )
 from bench.policies.vividex_rewards import MimicRewardConfig, MimicState, mimic_terms
 from bench.policies.vividex_rewards import termination_reason as mimic_termination
 from bench.retargeters.kinematics import RobotKinematics
-from bench.scenes.table_top import Scene, SceneConfig, make_scene
+from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
 if TYPE_CHECKING:
     from bench.eval.methods import MethodContext
@@ -481,7 +482,7 @@ def run_payload(
         "embodiment_spec": embodiment_spec,
         "method": asdict(config),
         "training": settings,
-        "scene": asdict(scene_config),
+        "scene": scene_settings(scene_config),
         "eval": asdict(eval_config),
         "seed": seed,
     }
@@ -521,7 +522,7 @@ def train_trajectory(
                 pregrasp=pregrasp,
                 reference_tips=reference_tips,
                 config=config,
-                scene_config=scene_config,
+                scene_config=training_scene(training, scene_config, METHOD),
                 eval_config=eval_config,
             )
             log.info("%s: training %s (P = %d)", embodiment, task.demo.demo_id, pregrasp)

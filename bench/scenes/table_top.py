@@ -11,8 +11,8 @@ import weakref
 from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
@@ -56,6 +56,8 @@ class SceneConfig:
             many equal steps over the control period, linearly from the previous target (as
             robot drivers interpolate setpoints); 1 applies it at once. A 0.17 rad step of
             the Gen3's targets, applied at once, rang its wrist servo up to 60 rad/s.
+        jacobian: MuJoCo's constraint Jacobian: ``auto`` (dense below 60 DoFs, as for every
+            scene here), ``dense`` or ``sparse``; the same constraints, other rounding.
     """
 
     control_dt: float = 0.1
@@ -76,6 +78,7 @@ class SceneConfig:
     )
     keypoint_distance: float = 0.05
     setpoint_stages: int = 10
+    jacobian: Literal["auto", "dense", "sparse"] = "auto"
 
     def __post_init__(self) -> None:
         require(self.control_dt > 0.0, "control_dt", self.control_dt, "a period > 0 s")
@@ -100,6 +103,27 @@ class SceneConfig:
         require(
             self.setpoint_stages >= 1, "setpoint_stages", self.setpoint_stages, "an integer >= 1"
         )
+        require(
+            self.jacobian in ("auto", "dense", "sparse"),
+            "jacobian",
+            self.jacobian,
+            "auto, dense or sparse",
+        )
+
+
+SETTINGS_LEFT_OUT = {"jacobian": "auto"}
+"""Scene fields added after cells were stored, left out of keys at the value those cells
+used, so that their keys stand."""
+
+
+def scene_settings(config: SceneConfig) -> dict[str, Any]:
+    """``config`` as the dict that enters cell and run keys (:data:`SETTINGS_LEFT_OUT` dropped
+    at their values)."""
+    return {
+        k: v
+        for k, v in asdict(config).items()
+        if not (k in SETTINGS_LEFT_OUT and SETTINGS_LEFT_OUT[k] == v)
+    }
 
 
 def add_object(root: mjcf.RootElement, name: str, scale: float, config: SceneConfig) -> None:
@@ -154,6 +178,7 @@ def build_scene_mjcf(
     arena.option.integrator = "implicitfast"
     arena.option.cone = "elliptic"
     arena.option.impratio = config.impratio
+    arena.option.jacobian = config.jacobian
     arena.visual.__getattr__("global").offwidth = 960
     arena.visual.__getattr__("global").offheight = 720
     arena.asset.add(

@@ -24,7 +24,7 @@ training:
     n_epochs: 5
     # 3e-5, not 1e-4: at 1e-4 the LEAP seed-0 run's training success fell from the primitive's
     # level (SR_follow 7.5 % over its first 20 iterations, 0.4 % over its last 20); at 3e-5 it
-    # rose (10.8 % to 23 %) and the test split's SR_follow went from 0 % to 30 % (README)
+    # rose (10.8 % to 23 %) and the test split's SR_follow went from 0 % to 30 % (docs/results.md)
     learning_rate: 3.0e-5
     # exp(-3) = 0.05: the accumulated residual turns exploration into a random walk on the
     # joint targets; benchmarks/exploration_noise.py (LEAP, 40 episodes) measured SR_follow
@@ -32,6 +32,15 @@ training:
     log_std_init: -3.0
     checkpoint_every: 10
     max_train_demos: null
+    # The training envs' physics (evaluation keeps conf/scene's 2 ms, dense Jacobian):
+    # 4 ms steps (25 substeps per control step, not 50), MuJoCo's sparse Jacobian and the
+    # objects' convex hulls for collision.
+    # benchmarks/training_physics.py measures the speed-up; docs/performance.md shows a
+    # policy trained on it against one trained on the scene's physics.
+    physics:
+      timestep: 0.004
+      jacobian: sparse
+      collision: hull
   # ViViDex-SP: one policy per trajectory, on a fixed subset of max_trajectories = 4
   # demonstrations per cell (bench.policies.vividex_sp); one env and one torch thread, as a
   # sweep runs two cells at a time on 2 cores. Measured on LEAP (one trajectory, budget cpu,

@@ -12,6 +12,10 @@ training:
     n_epochs: 1
     checkpoint_every: 1
     max_train_demos: 4
+    physics:  # the cpu budget's training physics (evaluation keeps conf/scene's)
+      timestep: 0.004
+      jacobian: sparse
+      collision: hull
   vividex_sp:  # per trajectory, for each of the cell's demonstrations
     total_steps: 256
     n_envs: 2

@@ -15,3 +15,4 @@ max_joint_speed: 60.0    # rad/s; faster counts as unstable
 workspace_bounds: [[-1.5, -1.5, -0.8], [2.0, 1.5, 2.0]]  # the floor is at z = -0.75
 keypoint_distance: 0.05  # object keypoints at +-l along its axes (m)
 setpoint_stages: 10       # new targets reach the servos in 10 linear steps per control period
+jacobian: auto          # MuJoCo's constraint Jacobian: auto (dense below 60 DoFs), dense or sparse

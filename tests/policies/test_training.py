@@ -23,6 +23,7 @@ from bench.config import ConfigError, dataclass_from_cfg
 from bench.eval.cells import BudgetConfig, Cell, Setup, run_cell
 from bench.paths import CONF_DIR, cache_dir
 from bench.policies import dexh2r as dexh2r_module
+from bench.policies.dexh2r import DexH2RTraining
 from bench.policies.storage import load_normalizer, parameter_digest
 from bench.policies.training import (
     ObservationNormalizer,
@@ -31,9 +32,11 @@ from bench.policies.training import (
     is_finished,
     load_summary,
     result_settings,
+    training_scene,
 )
 from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import ResultsStore, code_commit, machine
+from bench.scenes.table_top import scene_settings
 from tests.eval import FAST_DATA, FAST_SCENE
 from tests.policies import TINY, TinyEnv, train_tiny
 
@@ -58,9 +61,14 @@ def smoke_budget() -> BudgetConfig:
 def test_smoke_training_end_to_end(tmp_path, monkeypatch):
     trainings = []
     train = dexh2r_module.train_ppo
-    monkeypatch.setattr(
-        dexh2r_module, "train_ppo", lambda *a, **k: trainings.append(a[0]) or train(*a, **k)
-    )
+    env_scenes = []
+
+    def recording_train(run_dir, make_env, *args, **kwargs):
+        trainings.append(run_dir)
+        env_scenes.append(make_env(0).scene_config)
+        return train(run_dir, make_env, *args, **kwargs)
+
+    monkeypatch.setattr(dexh2r_module, "train_ppo", recording_train)
     budget = smoke_budget()
     training = budget.training["dexh2r"]
     assert (training["total_steps"], training["n_envs"], training["n_steps"]) == (256, 2, 64)
@@ -91,6 +99,8 @@ def test_smoke_training_end_to_end(tmp_path, monkeypatch):
 
     run_dir = cache_dir() / "policies" / "dexh2r" / "leap_ur5e" / record["run"]
     assert trainings == [run_dir]
+    # the training envs ran on the budget's training physics, the evaluation on the scene's
+    assert env_scenes == [replace(FAST_SCENE, timestep=0.004, jacobian="sparse", collision="hull")]
     assert run_dir.is_relative_to(Path(os.environ["BENCH_CACHE_DIR"]))
     assert all((run_dir / name).is_file() for name in RUN_FILES)
     summary = load_summary(run_dir)
@@ -105,6 +115,10 @@ def test_smoke_training_end_to_end(tmp_path, monkeypatch):
     assert {"sr_grasp", "sr_follow", "reward/following", "reward/lift"} <= set(curves.columns)
     config = json.loads((run_dir / "config.json").read_text())
     assert config["method"]["augmented_data"] is False and config["seed"] == 0
+    physics = {"timestep": 0.004, "jacobian": "sparse", "collision": "hull"}
+    assert config["training"]["physics"] == physics  # in the run's key
+    # the evaluation's scene, also in the key
+    assert config["scene"] == json.loads(json.dumps(scene_settings(FAST_SCENE)))
     normalizer = load_normalizer(run_dir / "normalizer.json")
     assert isinstance(normalizer, ObservationNormalizer)
     assert "object_index" not in normalizer.stats and "human_trajectory" in normalizer.stats
@@ -167,6 +181,46 @@ def test_the_workers_change_neither_the_numbers_nor_the_run_key(tmp_path):
     assert result_settings(asdict(threaded)) == result_settings(asdict(config))
     assert not {"workers", "worker_kind"} & set(result_settings(asdict(config)))
     assert result_settings(None) is None
+
+
+def test_training_physics_changes_only_the_fields_it_sets_and_keeps_old_keys():
+    scene = FAST_SCENE
+    config = dataclass_from_cfg(
+        DexH2RTraining, {"physics": {"timestep": 0.004, "jacobian": "sparse"}}, "budget"
+    )
+    assert training_scene(config, scene, "dexh2r") == replace(
+        scene, timestep=0.004, jacobian="sparse"
+    )
+    assert training_scene(DexH2RTraining(), scene, "dexh2r") == scene
+    # the default physics stays out of run keys, so runs stored before it keep theirs
+    assert "physics" not in result_settings(asdict(DexH2RTraining()))
+    assert result_settings(asdict(config))["physics"]["timestep"] == 0.004
+
+
+@pytest.mark.parametrize(
+    ("physics", "message"),
+    [
+        (
+            {"timestep": 0.003},
+            r"budget\.training\.dexh2r\.physics\.timestep=0\.003 is not valid: expected a step "
+            r"that divides control_dt=0\.1 s into a whole number of substeps\.",
+        ),
+        (
+            {"timestep": -1.0},
+            r"budget\.physics\.timestep=-1\.0 is not valid: expected null \(the scene's\) or a "
+            r"physics step > 0 s\.",
+        ),
+        (
+            {"jacobian": "banded"},
+            r"budget\.physics\.jacobian='banded' is not valid: expected one of auto, dense, "
+            r"sparse or null\.",
+        ),
+    ],
+)
+def test_a_bad_training_physics_names_the_key_and_the_valid_values(physics, message):
+    with pytest.raises(ConfigError, match=message):
+        config = dataclass_from_cfg(DexH2RTraining, {"physics": physics}, "budget")
+        training_scene(config, FAST_SCENE, "dexh2r")
 
 
 def test_an_unknown_worker_kind_names_the_valid_ones(tmp_path):

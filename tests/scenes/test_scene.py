@@ -4,12 +4,14 @@ shared models."""
 from __future__ import annotations
 
 import gc
+from dataclasses import asdict, replace
 
 import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from bench.config import ConfigError
 from bench.embodiments import EMBODIMENTS
 from bench.embodiments.compose import HAND_PREFIX
 from bench.errors import SimulationUnstableError
@@ -342,6 +344,30 @@ def test_two_fresh_scenes_are_bit_identical():
     assert np.isfinite(runs[0]).all()
     assert np.abs(runs[0][-1] - runs[0][0]).max() > 0.1  # something actually moved
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_a_sparse_jacobian_compiles_into_the_model_and_moves_the_hand_alike():
+    dense = make_scene("leap_ur5e", CAN, config=HULL)
+    sparse = make_scene("leap_ur5e", CAN, config=replace(HULL, jacobian="sparse"))
+    assert dense.model.opt.jacobian == mujoco.mjtJacobian.mjJAC_AUTO
+    assert sparse.model.opt.jacobian == mujoco.mjtJacobian.mjJAC_SPARSE
+    # the same constraints: the same motion up to rounding
+    np.testing.assert_allclose(
+        _closing_trajectory(sparse), _closing_trajectory(dense), rtol=0, atol=1e-6
+    )
+
+
+def test_scene_settings_leave_out_fields_added_since_cells_were_stored():
+    assert "jacobian" not in table_top.scene_settings(HULL)
+    assert table_top.scene_settings(replace(HULL, jacobian="dense"))["jacobian"] == "dense"
+    assert set(table_top.scene_settings(HULL)) == set(asdict(HULL)) - {"jacobian"}
+
+
+def test_an_unknown_jacobian_names_the_valid_ones():
+    with pytest.raises(
+        ConfigError, match=r"jacobian='banded' is not valid: expected auto, dense or sparse\."
+    ):
+        SceneConfig(jacobian="banded")
 
 
 def test_unshared_scenes_compile_models_of_their_own():
