@@ -29,7 +29,7 @@ import numpy as np
 
 @dataclass(frozen=True, kw_only=True)
 class SuccessCriteria:
-    """Thresholds of the metrics (config group ``eval``, documented in the README).
+    """Thresholds of the metrics (config group ``eval``, documented in docs/protocol.md).
 
     Attributes:
         lift_height: COM rise above rest that counts as lifted (m).

@@ -174,7 +174,7 @@ def _four_finger_close(
 
 TOP_GRASPS: dict[str, GraspPlan] = {
     # Palm down 5 mm above the object's top, fingers pointing away from the robot, the palm
-    # centre behind the centre of mass; found by the sweep reported in the README.
+    # centre behind the centre of mass; found by the sweep reported in docs/embodiments.md.
     "leap_ur5e": GraspPlan(
         palm_normal=(0.0, 0.0, -1.0),
         finger_direction=(1.0, 0.0, 0.0),
