@@ -62,25 +62,6 @@ UNNORMALIZED_KEYS = ("object_index",)
 EXECUTION_FIELDS = ("workers", "worker_kind")
 """PPO settings that change how fast a run trains, never its numbers (left out of its keys)."""
 
-DEFAULTS_LEFT_OUT: dict[str, Any] = {
-    "collection": "lockstep",
-    "physics": {"timestep": None, "jacobian": None, "collision": None},
-}
-"""Settings added after runs were stored, left out of the keys at the value those runs used,
-so that their keys stand."""
-
-
-def result_settings(training: Mapping[str, Any] | None) -> dict[str, Any] | None:
-    """A training config's entries without :data:`EXECUTION_FIELDS` and without those of
-    :data:`DEFAULTS_LEFT_OUT` at their default (None stays None)."""
-    if training is None:
-        return None
-    return {
-        k: v
-        for k, v in training.items()
-        if k not in EXECUTION_FIELDS and not (k in DEFAULTS_LEFT_OUT and DEFAULTS_LEFT_OUT[k] == v)
-    }
-
 
 @dataclass(frozen=True, kw_only=True)
 class TrainingPhysics:
@@ -110,6 +91,26 @@ class TrainingPhysics:
             self.timestep,
             "null (the scene's) or a physics step > 0 s",
         )
+
+
+DEFAULTS_LEFT_OUT: dict[str, Any] = {
+    "collection": "lockstep",
+    "physics": asdict(TrainingPhysics()),
+}
+"""Settings added after runs were stored, left out of the keys at the value those runs used,
+so that their keys stand."""
+
+
+def result_settings(training: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """A training config's entries without :data:`EXECUTION_FIELDS` and without those of
+    :data:`DEFAULTS_LEFT_OUT` at their default (None stays None)."""
+    if training is None:
+        return None
+    return {
+        k: v
+        for k, v in training.items()
+        if k not in EXECUTION_FIELDS and not (k in DEFAULTS_LEFT_OUT and DEFAULTS_LEFT_OUT[k] == v)
+    }
 
 
 @dataclass(frozen=True, kw_only=True)
