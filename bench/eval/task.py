@@ -7,7 +7,8 @@ Every method is evaluated on the same task, so all see the same time base and ta
    lowest point at the start orientation): the scene's object is the human's scaled by α
    about that origin, so without the shift a scaled object would start inside the table;
    hand keypoints move with it, keeping the hand–object relative pose;
-3. the Position retargeter (DexH2R's primitive) retargets it from the robot's home pose, and
+3. the Position retargeter (DexH2R's primitive, at :func:`primitive_config`: its defaults at
+   the control rate) retargets it from the robot's home pose, and
    where that trajectory exceeds the joint velocity limits the time is stretched
    (:func:`~bench.human.timebase.stretch_to_velocity_limits`) and the demonstration warped
    the same way, as the paper interpolates robot trajectories to the velocity limits;
@@ -17,7 +18,8 @@ Every method is evaluated on the same task, so all see the same time base and ta
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -27,7 +29,7 @@ from bench.human.timebase import resample, stretch_to_velocity_limits, warp_demo
 from bench.objects import center_of_mass_offset, rest_height
 from bench.retargeters.base import fill_keypoint_gaps
 from bench.retargeters.kinematics import RobotKinematics
-from bench.retargeters.position import PositionRetargeter
+from bench.retargeters.position import PositionConfig, PositionRetargeter
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,16 @@ def com_targets(demo: Demonstration, scale: float) -> np.ndarray:
     return demo.object_pos + rotations.apply(center_of_mass_offset(demo.object_name, scale))
 
 
+def primitive_config(dt: float) -> PositionConfig:
+    """The Position retargeter's settings for the primitive and time base: its defaults at 1/dt."""
+    return PositionConfig(control_rate=1.0 / dt)
+
+
+def primitive_settings(dt: float) -> dict[str, Any]:
+    """:func:`primitive_config` as a dict, for the run keys of policies trained on the primitive."""
+    return asdict(primitive_config(dt))
+
+
 def build_task(
     demo: Demonstration, kinematics: RobotKinematics, home: np.ndarray, *, scale: float, dt: float
 ) -> Task:
@@ -77,7 +89,7 @@ def build_task(
         DataFormatError: the demonstration has unrecoverable gaps in its keypoints.
     """
     placed = raise_for_scale(resample(fill_keypoint_gaps(demo), 1.0 / dt), scale)
-    position = PositionRetargeter(kinematics, control_rate=1.0 / dt)
+    position = PositionRetargeter(kinematics, **primitive_settings(dt))
     raw = position.retarget(placed, home).q
     v_max = kinematics.spec.velocity_limits(kinematics.num_joints)
     primitive, times = stretch_to_velocity_limits(raw, dt, v_max)

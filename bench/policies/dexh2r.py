@@ -25,7 +25,7 @@ import numpy as np
 from bench.config import dataclass_from_cfg, require
 from bench.errors import DataFormatError
 from bench.eval.rollout import EvalConfig
-from bench.eval.task import Task, build_task
+from bench.eval.task import Task, build_task, primitive_settings
 from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import prepare_data
@@ -219,6 +219,7 @@ def train_dexh2r(
         "version": TRAINING_VERSION,
         "embodiment_spec": repr(context.kinematics.spec),
         "method": asdict(config),
+        "primitive": primitive_settings(scene_config.control_dt),
         "training": result_settings(asdict(training)),
         "data": asdict(data_config),
         "scene": scene_settings(scene_config),

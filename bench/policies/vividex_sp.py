@@ -67,7 +67,7 @@ import numpy as np
 from bench.config import dataclass_from_cfg, require
 from bench.errors import DataFormatError, SimulationUnstableError
 from bench.eval.rollout import EvalConfig, perturbed_pose
-from bench.eval.task import Task
+from bench.eval.task import Task, primitive_settings
 from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration
 from bench.paths import cache_dir, file_lock
@@ -481,6 +481,7 @@ def run_payload(
         "trajectory_digest": trajectory_digest(task.demo),
         "embodiment_spec": embodiment_spec,
         "method": asdict(config),
+        "primitive": primitive_settings(scene_config.control_dt),
         "training": settings,
         "scene": scene_settings(scene_config),
         "eval": asdict(eval_config),

@@ -52,6 +52,8 @@ class RobotKinematics:
         self._com_current = False
         self._q_set: bytes | None = None  # the q (as bytes) whose frames the data holds
         self._keypoint_jacs = np.zeros((len(index.keypoint_sites), 3, model.nv))
+        self._site_jacs_buffer: dict[int, np.ndarray] = {}
+        self._dofs_of: dict[tuple[int | None, ...], np.ndarray] = {}
         self._keypoint_sites = np.asarray(index.keypoint_sites, dtype=np.intp)
         self._correspondence: PalmCorrespondence | None = None
         self._corr_offset = self._corr_rotation = self._corr_jac = np.zeros(0)
@@ -89,20 +91,33 @@ class RobotKinematics:
         self.set_q(q)
         return self._site_xpos.take(self._keypoint_sites, axis=0)
 
-    def site_jacobians(self, sites: np.ndarray) -> np.ndarray:
-        """Position Jacobians (S, 3, n) of ``sites`` w.r.t. the robot joints, at the current q."""
+    def site_jacobians(self, sites: np.ndarray, joints: slice = slice(None)) -> np.ndarray:
+        """Position Jacobians (S, 3, k) of ``sites`` w.r.t. the k robot joints ``joints``, at the
+        current q (last set)."""
         self._update_com()
-        jacobians = np.zeros((len(sites), 3, self.model.nv))
+        jacobians = self._site_jacs_buffer.get(len(sites))
+        if jacobians is None:  # mj_jacSite overwrites every entry: one buffer per size will do
+            jacobians = self._site_jacs_buffer[len(sites)] = np.zeros(
+                (len(sites), 3, self.model.nv)
+            )
         for site, jac in zip(sites, jacobians, strict=True):
             mujoco.mj_jacSite(self.model, self.data, jac, None, int(site))
-        return jacobians[:, :, self.index.dof_adr]  # fancy indexing: a copy
+        return jacobians[:, :, self._dofs(joints)]  # fancy indexing: a copy
+
+    def _dofs(self, joints: slice) -> np.ndarray:
+        """The dof addresses of the robot joints ``joints`` (made once per slice)."""
+        key = (joints.start, joints.stop, joints.step)
+        dofs = self._dofs_of.get(key)
+        if dofs is None:
+            dofs = self._dofs_of[key] = np.asarray(self.index.dof_adr)[joints]
+        return dofs
 
     def keypoint_jacobians(self, joints: slice = slice(None)) -> np.ndarray:
         """``J(q)`` (N, 3, k) w.r.t. the k robot joints ``joints``, at the current q (last set)."""
         self._update_com()
         for site, jac in self._site_jacs:
             mujoco.mj_jacSite(self.model, self.data, jac, None, site)
-        return self._keypoint_jacs[:, :, self.index.dof_adr[joints]]  # fancy indexing: a copy
+        return self._keypoint_jacs[:, :, self._dofs(joints)]  # fancy indexing: a copy
 
     def keypoints_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``f(q)`` (N, 3) and ``J(q)`` (N, 3, n)."""
@@ -144,12 +159,25 @@ class RobotKinematics:
             self.data.site_xpos[site] + self.data.site_xmat[site].reshape(3, 3) @ self._corr_offset
         )
 
-    def correspondence_jacobian(self) -> np.ndarray:
-        """Position Jacobian (3, n) of the correspondence origin at the current q (last set)."""
+    def correspondence_jacobian(self, joints: slice = slice(None)) -> np.ndarray:
+        """Position Jacobian (3, k) of the correspondence origin w.r.t. the k robot joints
+        ``joints``, at the current q (last set)."""
         self._update_com()
         site = self.index.palm_site
         point = (
             self.data.site_xpos[site] + self.data.site_xmat[site].reshape(3, 3) @ self._corr_offset
         )
         mujoco.mj_jac(self.model, self.data, self._corr_jac, None, point, self._palm_body)
-        return self._corr_jac[:, self.index.dof_adr]
+        return self._corr_jac[:, self._dofs(joints)]
+
+    def palm_moves_with(self, joints: slice) -> bool:
+        """Whether any of the robot joints ``joints`` is an ancestor of the palm body (Shadow's
+        wrist joints are hand joints; LEAP's and Allegro's palms move with the arm only)."""
+        dofs = set(np.asarray(self.index.dof_adr)[joints].tolist())
+        body = int(self.model.site_bodyid[self.index.palm_site])
+        while body > 0:
+            start, count = self.model.body_dofadr[body], self.model.body_dofnum[body]
+            if dofs.intersection(range(start, start + count)):
+                return True
+            body = int(self.model.body_parentid[body])
+        return False

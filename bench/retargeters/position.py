@@ -4,7 +4,7 @@ With the embodiment's scale α and object position o (the YCB model-frame origin
 robot scene's object is scaled by α about that frame, so scaled keypoints land on the
 scaled object's surface), each frame solves over all robot joints q (arm and hand)
 
-    min_q ½ Σ_k ‖α(h_k − o) − (f_k(q) − o)‖² + norm_delta ‖q − q_{t−1}‖²
+    min_q ½ Σ_k ‖α(h_k − o) − (f_k(q) − o)‖² + μ ‖q − q_{t−1}‖²
     s.t.  q_min ≤ q ≤ q_max,  |q − q_{t−1}| ≤ d,
 
 for the N = 2·n_fingers keypoints (fingertips, then finger middles; human MANO indices
@@ -12,9 +12,15 @@ for the N = 2·n_fingers keypoints (fingertips, then finger middles; human MANO 
 minimised by a few damped Gauss-Newton QPs warm-started from q_{t−1}
 (:mod:`bench.retargeters.qp`). The step bound is d = step_factor · v_max / f with
 ``RetargeterConfig.step_factor = 1.2``: the paper sets d "slightly larger than v_max / f"
-to absorb timing jitter. The pull toward the previous solution (``norm_delta``, the
-counterpart of dex-retargeting's normalisation term; 0 gives the paper's Eq. 3 exactly) keeps
-the optimiser from following perception jitter frame by frame.
+to absorb timing jitter.
+
+The pull toward the previous solution keeps the optimiser from following perception jitter
+frame by frame. It is dex-retargeting's ``norm_delta`` (4e-3 in its PositionOptimizer, the
+implementation the paper cites for this baseline; 0 gives Eq. 3 as written), converted to this
+objective's units: the reference weighs ‖q − q_{t−1}‖² against the mean SmoothL1_β loss over
+the 3N keypoint coordinates, ½e²/(3Nβ) per squared error below β = 0.02 m, where this
+objective has ½e², so the same relative pull is μ = 3Nβ · norm_delta (1.92e-3 for N = 8,
+2.4e-3 for N = 10).
 
 Unlike dex-retargeting's offline Position optimiser (SmoothL1 on unscaled keypoints, a
 free 6-DoF dummy wrist and a gradient-only step regulariser), this is the paper's
@@ -33,6 +39,14 @@ from bench.retargeters import RETARGETERS
 from bench.retargeters.kinematics import RobotKinematics
 from bench.retargeters.qp import GaussNewtonConfig, GaussNewtonRetargeter
 
+REFERENCE_HUBER_DELTA = 0.02
+"""β of dex-retargeting's PositionOptimizer loss (m): sets the units of ``norm_delta``."""
+
+
+def pull_weight(norm_delta: float, num_keypoints: int) -> float:
+    """μ = 3Nβ · norm_delta: dex-retargeting's pull weight in this objective's units."""
+    return 3 * num_keypoints * REFERENCE_HUBER_DELTA * norm_delta
+
 
 def scaled_targets(
     keypoints: np.ndarray, object_pos: np.ndarray, indices: Sequence[int], alpha: float
@@ -47,11 +61,12 @@ class PositionConfig(GaussNewtonConfig):
     """Settings of :class:`PositionRetargeter`.
 
     Attributes:
-        norm_delta: Weight of ‖q − q_{t−1}‖² in the objective (rad⁻² m², against the ½-sum of
-            squared keypoint errors); 0 = the paper's objective.
+        norm_delta: Weight of ‖q − q_{t−1}‖² in dex-retargeting's units (against its mean
+            SmoothL1 loss); the objective's weight is μ = 3Nβ · norm_delta (module docstring).
+            4e-3 = dex-retargeting's default, 0 = Eq. 3 as written.
     """
 
-    norm_delta: float = 0.0
+    norm_delta: float = 4e-3
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -75,6 +90,7 @@ class PositionRetargeter(GaussNewtonRetargeter):
     def __init__(self, kinematics: RobotKinematics, **options: Any):
         super().__init__(kinematics, self.config_class(**options))
         self.human_indices = self.spec.human_keypoint_indices
+        self.pull = pull_weight(self.params.norm_delta, len(self.human_indices))
 
     def solve(self, keypoints: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
         assert self.q_prev is not None
@@ -90,7 +106,7 @@ class PositionRetargeter(GaussNewtonRetargeter):
             return self.kinematics.keypoint_jacobians(active).reshape(targets.size, -1)
 
         return self._minimise(
-            residuals, jacobian, self.q_prev, active, anchor_weight=2.0 * self.params.norm_delta
+            residuals, jacobian, self.q_prev, active, anchor_weight=2.0 * self.pull
         )
 
 

@@ -56,6 +56,8 @@ class GaussNewtonConfig(RetargeterConfig):
     Attributes:
         iterations: Gauss-Newton iterations (QPs) per frame, warm-started from q_{t−1}.
         tolerance: Stop early once the step's largest entry is below this (rad or m).
+        energy_tolerance: Stop early once an accepted step lowers E by less than this (NLopt's
+            ``ftol_abs``, which dex-retargeting sets to 1e-5); 0 = off.
         damping: Levenberg-Marquardt damping λ on ‖Δ‖² (> 0).
         backtracks: Most step halvings per iteration before giving up on the frame's descent.
         solver: qpsolvers backend name.
@@ -69,6 +71,7 @@ class GaussNewtonConfig(RetargeterConfig):
 
     iterations: int = 3
     tolerance: float = 1e-5
+    energy_tolerance: float = 0.0
     damping: float = 1e-4
     backtracks: int = 6
     solver: str = "daqp"
@@ -81,6 +84,8 @@ class GaussNewtonConfig(RetargeterConfig):
         super().__post_init__()
         if self.iterations < 1:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+        if self.energy_tolerance < 0:
+            raise ValueError(f"energy_tolerance must be >= 0, got {self.energy_tolerance}")
         if self.damping <= 0:
             raise ValueError(
                 f"damping must be > 0 (keeps the QP strictly convex), got {self.damping}"
@@ -216,7 +221,10 @@ def gauss_newton(
             step = step * 0.5  # Δ / 2^h, exactly
         else:
             break
+        converged = not separating and energy - trial_energy < config.energy_tolerance
         x, energy, r, w = trial, trial_energy, trial_r, trial_w
+        if converged:
+            break
     return x
 
 

@@ -49,6 +49,8 @@ class VectorConfig(GaussNewtonConfig):
     Attributes:
         huber_delta: β of the SmoothL1 loss on each vector's error norm (m).
         norm_delta: Weight of ‖q_h − q_h,t−1‖² (added to the objective).
+        energy_tolerance: Stop a frame's iterations once a step lowers L by less than this
+            (1e-5: dex-retargeting's NLopt ``ftol_abs``, on the same objective).
         scaling: s multiplying the human vectors; None = the embodiment's α.
         middles: Add the palm → finger-middle vectors; None = the embodiment's choice
             (``EmbodimentSpec.vector_middles``: Shadow, as dex-retargeting's Shadow config).
@@ -56,6 +58,7 @@ class VectorConfig(GaussNewtonConfig):
 
     huber_delta: float = 0.02
     norm_delta: float = 4e-3
+    energy_tolerance: float = 1e-5
     scaling: float | None = None
     middles: bool | None = None
 
@@ -95,6 +98,12 @@ class VectorRetargeter(GaussNewtonRetargeter):
         self.origins, self.tasks = self.link_pairs(self.num_links)
         used = int(max(self.origins.max(), self.tasks.max()))
         self.link_sites = kinematics.index.keypoint_sites[:used]
+        self._links = np.zeros((used + 1, 3))  # link points: the origin, then the sites
+        self._hand_joints = slice(self.num_arm, None)
+        num_hand = kinematics.num_joints - self.num_arm
+        self._link_jacobians = np.zeros((used + 1, 3, num_hand))  # row 0: the origin's
+        self._origin_moves = kinematics.palm_moves_with(self._hand_joints)
+        self._origin_arm: bytes | None = None  # the arm q (as bytes) of the origin in _links
 
     @property
     def num_links(self) -> int:
@@ -126,16 +135,28 @@ class VectorRetargeter(GaussNewtonRetargeter):
         return self.scaling * self.human_vectors(keypoints), np.ones(len(self.tasks))
 
     def robot_vectors(self, q: np.ndarray) -> np.ndarray:
-        """Robot vectors r_i(q), (M, 3)."""
-        kin = self.kinematics
-        points = np.vstack([kin.correspondence_point(q), kin.data.site_xpos[self.link_sites]])
+        """Robot vectors r_i(q), (M, 3).
+
+        Where the hand joints do not move the palm, the origin is recomputed only when the arm
+        joints change (a frame's iterates share it)."""
+        kin, points = self.kinematics, self._links
+        arm = q[: self.num_arm].tobytes()
+        if self._origin_moves or arm != self._origin_arm:
+            points[0] = kin.correspondence_point(q)
+            self._origin_arm = None if self._origin_moves else arm
+        else:
+            kin.set_q(q)
+        points[1:] = kin.data.site_xpos[self.link_sites]
         return points[self.tasks] - points[self.origins]
 
     def vector_jacobians(self) -> np.ndarray:
-        """∂r_i/∂q (M, 3, n) at the q of the latest :meth:`robot_vectors` call."""
-        kin = self.kinematics
-        origin = kin.correspondence_jacobian()
-        jacobians = np.concatenate([origin[None], kin.site_jacobians(self.link_sites)])
+        """∂r_i/∂q_h (M, 3, k) w.r.t. the k hand joints, at the q of the latest
+        :meth:`robot_vectors` call. The correspondence origin is fixed to the palm: its rows
+        are zero unless hand joints move the palm (Shadow's wrist)."""
+        kin, jacobians = self.kinematics, self._link_jacobians
+        if self._origin_moves:
+            jacobians[0] = kin.correspondence_jacobian(self._hand_joints)
+        jacobians[1:] = kin.site_jacobians(self.link_sites, self._hand_joints)
         return jacobians[self.tasks] - jacobians[self.origins]
 
     def solve(self, keypoints: np.ndarray, object_pos: np.ndarray) -> np.ndarray:
@@ -146,7 +167,7 @@ class VectorRetargeter(GaussNewtonRetargeter):
             q_start[: self.num_arm] = self.wrist.arm_targets(keypoints, object_pos, self.q_prev)
         targets, weights = self.reference(keypoints)
         beta, count = self.params.huber_delta, len(targets)
-        active = slice(self.num_arm, None)
+        active = self._hand_joints
 
         def residuals(q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
             errors = self.robot_vectors(q) - targets
@@ -156,7 +177,7 @@ class VectorRetargeter(GaussNewtonRetargeter):
             return cost, errors.ravel(), np.repeat(omega, 3)
 
         def jacobian() -> np.ndarray:
-            return self.vector_jacobians().reshape(3 * count, -1)[:, active]
+            return self.vector_jacobians().reshape(3 * count, -1)
 
         return self._minimise(
             residuals, jacobian, q_start, active, anchor_weight=2.0 * self.params.norm_delta

@@ -7,6 +7,7 @@ step_factor: 1.2
 low_pass_alpha: null # output filter q <- a q + (1 - a) q_prev, a in (0, 1]; null = off
 iterations: 3
 tolerance: 1.0e-5
+energy_tolerance: 1.0e-5 # stop once a step lowers the loss by less than this (NLopt ftol_abs, as dex-retargeting)
 damping: 1.0e-4
 backtracks: 6
 solver: daqp

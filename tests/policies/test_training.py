@@ -21,6 +21,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from bench.config import ConfigError, dataclass_from_cfg
 from bench.eval.cells import BudgetConfig, Cell, Setup, run_cell
+from bench.eval.task import primitive_settings
 from bench.paths import CONF_DIR, cache_dir
 from bench.policies import dexh2r as dexh2r_module
 from bench.policies.dexh2r import DexH2RTraining
@@ -119,6 +120,8 @@ def test_smoke_training_end_to_end(tmp_path, monkeypatch):
     assert config["training"]["physics"] == physics  # in the run's key
     # the evaluation's scene, also in the key
     assert config["scene"] == json.loads(json.dumps(scene_settings(FAST_SCENE)))
+    # and the primitive's retargeter settings: a changed primitive trains a new policy
+    assert config["primitive"] == json.loads(json.dumps(primitive_settings(FAST_SCENE.control_dt)))
     normalizer = load_normalizer(run_dir / "normalizer.json")
     assert isinstance(normalizer, ObservationNormalizer)
     assert "object_index" not in normalizer.stats and "human_trajectory" in normalizer.stats

@@ -85,7 +85,7 @@ def test_position_recovers_exact_keypoints(embodiment: str) -> None:
     kin, o = kinematics(embodiment), object_position(embodiment)
     q_true = smooth_joint_trajectory(embodiment, 25, move_arm=True)
     humans = human_trajectory(embodiment, q_true)
-    retargeter = PositionRetargeter(kin)
+    retargeter = PositionRetargeter(kin, norm_delta=0.0)  # Eq. 3 as written: no lag
     retargeter.reset(scene(embodiment).home)
     errors = []
     for q_t, keypoints in zip(q_true, humans, strict=True):

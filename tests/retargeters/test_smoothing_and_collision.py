@@ -12,7 +12,7 @@ from bench.retargeters import make_retargeter
 from bench.retargeters.base import RetargeterConfig
 from bench.retargeters.collision import FingerCollisionAvoidance, finger_penetration
 from bench.retargeters.dexpilot import DexPilotConfig
-from bench.retargeters.position import PositionConfig
+from bench.retargeters.position import PositionConfig, pull_weight
 from bench.retargeters.qp import GaussNewtonConfig
 from bench.retargeters.quality import target_quality
 
@@ -46,7 +46,7 @@ def run(name: str, stream: np.ndarray, **options) -> np.ndarray:
 
 def test_the_pull_toward_the_previous_solution_smooths_a_jittery_stream() -> None:
     stream, num_arm = jittered(EMBODIMENT, 40), kinematics(EMBODIMENT).index.num_arm
-    plain = roughness(run("position", stream), num_arm)
+    plain = roughness(run("position", stream, norm_delta=0.0), num_arm)
     pulled = roughness(run("position", stream, norm_delta=1e-2), num_arm)
     assert pulled < 0.5 * plain, (plain, pulled)
 
@@ -72,8 +72,38 @@ def test_option_values_are_validated() -> None:
         GaussNewtonConfig(collision_margin=0.03, collision_detection=0.02)
     with pytest.raises(ValueError, match=r"norm_delta must be >= 0, got -1\.0"):
         PositionConfig(norm_delta=-1.0)
+    with pytest.raises(ValueError, match=r"energy_tolerance must be >= 0, got -1e-05"):
+        GaussNewtonConfig(energy_tolerance=-1e-5)
     with pytest.raises(ValueError, match="DexPilot matches fingertip vectors only"):
         DexPilotConfig(middles=True)
+
+
+def test_positions_pull_is_dex_retargetings_weight_in_this_objectives_units() -> None:
+    """μ = 3Nβ · norm_delta: 4e-3 becomes 1.92e-3 for LEAP's 8 keypoints (0.5 e² here against
+    the reference's mean of ½e²/β over 24 coordinates)."""
+    assert pull_weight(4e-3, 8) == pytest.approx(1.92e-3)
+    assert pull_weight(4e-3, 10) == pytest.approx(2.4e-3)
+    retargeter = make_retargeter("position", kinematics(EMBODIMENT))
+    assert retargeter.pull == pytest.approx(pull_weight(4e-3, 8))
+
+
+def test_the_energy_tolerance_stops_a_frame_once_a_step_gains_less() -> None:
+    """With a huge energy tolerance every frame takes one Gauss-Newton step; at 0, three."""
+    stream = jittered(EMBODIMENT, 5)
+    kin, o, home = kinematics(EMBODIMENT), object_position(EMBODIMENT), scene(EMBODIMENT).home
+    counts = {}
+    for tolerance in (0.0, 1e3):
+        retargeter = make_retargeter(
+            "vector", kin, hand_only=True, energy_tolerance=tolerance, tolerance=0.0
+        )
+        calls: list[int] = []
+        jacobians = retargeter.vector_jacobians
+        retargeter.vector_jacobians = lambda c=calls, j=jacobians: c.append(1) or j()
+        retargeter.reset(home)
+        for h in stream:
+            retargeter.step(h, o)
+        counts[tolerance] = len(calls)
+    assert counts == {0.0: 3 * len(stream), 1e3: len(stream)}
 
 
 @cache
