@@ -14,7 +14,7 @@ bound d = step_factor · v_max / f).
 
 Methods: ``position``, ``vector``, ``dexpilot``, each with options off (the defaults) and each
 option set on its own: ``norm_delta`` (the pull μ‖q − q_{t−1}‖² toward the previous solution;
-Position's default is 0, Vector/DexPilot's 4e-3), ``low_pass_alpha`` a (the output filter
+4e-3 for all three, dex-retargeting's), ``low_pass_alpha`` a (the output filter
 q_t ← a q_t + (1 − a) q_{t−1}) and ``self_collision`` (linearised finger–finger distance rows
 in every Gauss-Newton QP). The references run with their defaults (no output filter) and are
 paired with ours frame by frame (``retarget_speed.paired_run``, process CPU time).
@@ -40,8 +40,9 @@ dex-retargeting's; (3) with ``self_collision`` on, ≤ 1 % of frames penetrating
 1 mm at ≤ 2 mm more keypoint error than with it off.
 
 Usage: ``python benchmarks/retarget_quality.py [--embodiments ...] [--objects ...] [--demos 1]
-[--rate 30] [--jitter-mm 4] [--seed 0] [--position-norm-delta 4e-3 ...]
+[--rate 30] [--jitter-mm 4] [--seed 0] [--position-norm-delta 0 1e-2 ...]
 [--vector-norm-delta ...] [--low-pass 0.5 ...] [--collision | --no-collision]
+[--collision-margin M] [--collision-iterations N]
 [--clock cpu|wall] [--pairing frame|demo] [--stream clip.npy ...]``. ``--stream`` replaces the
 synthetic demonstrations by your own keypoint streams (``bench.human.stream``).
 """
@@ -168,7 +169,12 @@ def variants(method: str, args: argparse.Namespace, default_norm_delta: float) -
         options: dict[str, Any] = {"self_collision": True}
         if args.collision_margin is not None:
             options["collision_margin"] = args.collision_margin
-        out.append(Variant("coll", "self_collision", options, "collision"))
+        if args.collision_iterations is not None:
+            options["iterations"] = args.collision_iterations
+        label = "self_collision" + (
+            f", iterations={args.collision_iterations}" if args.collision_iterations else ""
+        )
+        out.append(Variant("coll", label, options, "collision"))
     out.append(Variant(DEXR, "dex-retargeting", kind=DEXR))
     out.append(Variant(DEXI, "dexi-rs", kind=DEXI))
     return out
@@ -312,8 +318,9 @@ def main() -> None:
         "--position-norm-delta",
         nargs="*",
         type=float,
-        default=[4e-3],
-        help="norm_delta values for Position rows (its default, 0, is the 'off' row)",
+        default=[0.0],
+        help="norm_delta values for Position rows (its default, 4e-3, is the 'off' row; "
+        "0 is Eq. 3 as written)",
     )
     parser.add_argument(
         "--vector-norm-delta",
@@ -336,6 +343,12 @@ def main() -> None:
         type=float,
         default=None,
         help="collision_margin of the self_collision rows, m (default: the config's)",
+    )
+    parser.add_argument(
+        "--collision-iterations",
+        type=int,
+        default=None,
+        help="Gauss-Newton iterations of the self_collision rows (default: the config's 3)",
     )
     parser.add_argument("--clock", choices=sorted(retarget_speed.CLOCKS), default="cpu")
     parser.add_argument("--pairing", choices=("frame", "demo"), default="frame")
