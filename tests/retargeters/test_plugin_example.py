@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import subprocess
@@ -62,23 +63,33 @@ def _installed(name: str) -> bool:
     return True
 
 
-@pytest.fixture
-def example_installed() -> Iterator[None]:
-    """The example package, installed editable into this environment (removed after if we added it)."""
+@contextlib.contextmanager
+def installed_editable(folder: Path, name: str) -> Iterator[None]:
+    """The package in ``folder`` (distribution ``name``), installed editable into this
+    environment for the block (removed after if we added it)."""
     pip = subprocess.run([sys.executable, "-m", "pip", "--version"], capture_output=True)
     if pip.returncode != 0:
-        pytest.skip(f"pip is not available in {sys.executable}; cannot install the example plugin")
-    was_installed = _installed("my-retargeter")
-    command = [sys.executable, "-m", "pip", "install", "--no-deps", "-e", str(EXAMPLE)]
+        pytest.skip(f"pip is not available in {sys.executable}; cannot install {name}")
+    was_installed = _installed(name)
+    command = [sys.executable, "-m", "pip", "install", "--no-deps", "-e", str(folder)]
     if importlib.util.find_spec("setuptools") is not None:
         command.insert(-2, "--no-build-isolation")  # build offline with the installed setuptools
     install = subprocess.run(command, capture_output=True, text=True)
     assert install.returncode == 0, install.stdout + install.stderr
-    yield
-    if not was_installed:
-        subprocess.run(
-            [sys.executable, "-m", "pip", "uninstall", "-y", "my-retargeter"], capture_output=True
-        )
+    try:
+        yield
+    finally:
+        if not was_installed:
+            subprocess.run(
+                [sys.executable, "-m", "pip", "uninstall", "-y", name], capture_output=True
+            )
+
+
+@pytest.fixture
+def example_installed() -> Iterator[None]:
+    """The example package, installed editable into this environment."""
+    with installed_editable(EXAMPLE, "my-retargeter"):
+        yield
 
 
 @pytest.mark.slow
@@ -176,3 +187,80 @@ def test_example_plugin_is_compared_by_the_harness_as_the_readme_says(
     assert store.cell_config(plugin_cell)["method_origin"].startswith("my-retargeter ")
     position = frame[frame.method == "position"]
     assert sorted(frame[frame.method == "my_scaled_position"].demo_id) == sorted(position.demo_id)
+
+
+OUT_OF_TREE_PYPROJECT = """
+[build-system]
+requires = ["setuptools>=61"]
+build-backend = "setuptools.build_meta"
+
+[project]
+name = "bench-lowpass-position"
+version = "0.1.0"
+
+[project.entry-points."bench.retargeters"]
+lowpass_position = "lowpass_position:factory"
+"""
+
+OUT_OF_TREE_MODULE = '''
+"""Position retargeting with an output blend toward the previous frame: q ← b q + (1 − b) q_{t−1}."""
+from bench.retargeters import RobotKinematics
+from bench.retargeters.position import PositionRetargeter
+
+
+class LowPassPosition(PositionRetargeter):
+    name = "lowpass_position"
+
+    def __init__(self, kinematics: RobotKinematics, *, blend: float = 0.3, **options):
+        super().__init__(kinematics, **options)
+        self.blend = blend
+
+    def solve(self, keypoints, object_pos):
+        q = super().solve(keypoints, object_pos)
+        return self.blend * q + (1.0 - self.blend) * self.q_prev
+
+
+def factory(kinematics: RobotKinematics, **config) -> LowPassPosition:
+    return LowPassPosition(kinematics, **config)
+'''
+
+RUN_OUT_OF_TREE = """
+import json
+import numpy as np
+from bench.human.augmentation import anchor_to_workspace
+from bench.human.synthetic import SyntheticConfig, load_or_generate
+from bench.human.timebase import resample
+from bench.retargeters import make_retargeter, RobotKinematics
+from bench.scenes.table_top import SceneConfig, make_scene
+
+scene = make_scene("leap_ur5e", "005_tomato_soup_can", config=SceneConfig(collision="hull"))
+kinematics = RobotKinematics(scene.model, scene.index, scene.spec)
+demos = load_or_generate(["005_tomato_soup_can"], SyntheticConfig(trajectories_per_object=1))
+demo = resample(anchor_to_workspace(demos, scene.spec)[0], 10.0)
+rough = {}
+for name in ("position", "lowpass_position"):
+    retargeter = make_retargeter(name, kinematics)
+    q = retargeter.retarget(demo, scene.home).q[:, kinematics.index.num_arm:]
+    rough[name] = float(np.abs(np.diff(q, n=2, axis=0)).mean())
+    kind = type(retargeter).__module__ + "." + type(retargeter).__name__
+print(json.dumps({"type": kind, "finite": bool(np.isfinite(q).all()), "rough": rough}))
+"""
+
+
+@pytest.mark.slow
+def test_an_out_of_tree_position_subclass_installs_and_runs_unchanged(tmp_path: Path) -> None:
+    """A plugin written against the documented API (a ``PositionRetargeter`` subclass with a
+    low-pass blend, its own package and entry point) installs and retargets; the blend smooths."""
+    package = tmp_path / "bench-lowpass-position"
+    (package / "lowpass_position").mkdir(parents=True)
+    (package / "pyproject.toml").write_text(OUT_OF_TREE_PYPROJECT)
+    (package / "lowpass_position" / "__init__.py").write_text(OUT_OF_TREE_MODULE)
+    with installed_editable(package, "bench-lowpass-position"):
+        run = subprocess.run(
+            [sys.executable, "-c", RUN_OUT_OF_TREE], capture_output=True, text=True, cwd=tmp_path
+        )
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout.strip().splitlines()[-1])
+    assert report["type"] == "lowpass_position.LowPassPosition"
+    assert report["finite"]
+    assert report["rough"]["lowpass_position"] < report["rough"]["position"]
