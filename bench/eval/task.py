@@ -7,8 +7,8 @@ Every method is evaluated on the same task, so all see the same time base and ta
    lowest point at the start orientation): the scene's object is the human's scaled by α
    about that origin, so without the shift a scaled object would start inside the table;
    hand keypoints move with it, keeping the hand–object relative pose;
-3. the Position retargeter (DexH2R's primitive, at :func:`primitive_config`: its defaults at
-   the control rate) retargets it from the robot's home pose, and
+3. the Position retargeter (DexH2R's primitive, at :func:`primitive_settings`: its defaults
+   at the control rate) retargets it from the robot's home pose, and
    where that trajectory exceeds the joint velocity limits the time is stretched
    (:func:`~bench.human.timebase.stretch_to_velocity_limits`) and the demonstration warped
    the same way, as the paper interpolates robot trajectories to the velocity limits;
@@ -70,14 +70,10 @@ def com_targets(demo: Demonstration, scale: float) -> np.ndarray:
     return demo.object_pos + rotations.apply(center_of_mass_offset(demo.object_name, scale))
 
 
-def primitive_config(dt: float) -> PositionConfig:
-    """The Position retargeter's settings for the primitive and time base: its defaults at 1/dt."""
-    return PositionConfig(control_rate=1.0 / dt)
-
-
 def primitive_settings(dt: float) -> dict[str, Any]:
-    """:func:`primitive_config` as a dict, for the run keys of policies trained on the primitive."""
-    return asdict(primitive_config(dt))
+    """The Position retargeter's settings for the primitive and time base (its defaults at the
+    control rate 1/dt); also part of the run keys of policies trained on the primitive."""
+    return asdict(PositionConfig(control_rate=1.0 / dt))
 
 
 def build_task(

@@ -173,7 +173,7 @@ class RobotKinematics:
     def palm_moves_with(self, joints: slice) -> bool:
         """Whether any of the robot joints ``joints`` is an ancestor of the palm body (Shadow's
         wrist joints are hand joints; LEAP's and Allegro's palms move with the arm only)."""
-        dofs = set(np.asarray(self.index.dof_adr)[joints].tolist())
+        dofs = set(self._dofs(joints).tolist())
         body = int(self.model.site_bodyid[self.index.palm_site])
         while body > 0:
             start, count = self.model.body_dofadr[body], self.model.body_dofnum[body]
