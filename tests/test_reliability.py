@@ -89,6 +89,17 @@ BATTERY = [
     ("budget.training.dexh2r.total_steps=-5", "budget.training.dexh2r.total_steps=-5 is not valid"),
     ("+budget.training.dexh2r.zzz=1", "Unknown budget.training.dexh2r config key(s) zzz."),
     ("+budget.training.vividex_sp.gamma=2", "budget.training.vividex_sp.gamma=2 is not valid: e"),
+    (
+        "+budget.training.vector.epochs=3",
+        "budget.training.vector: method 'vector' learns nothing, so a budget cannot size its "
+        "training. Remove the entry; budgets size the training of: geort, and the policies.",
+    ),
+    ("budget=smoke budget.training.geort.epochs=0", "budget.training.geort: GeoRTConfig.epochs"),
+    ("budget=smoke +budget.training.geort.zzz=1", "Unknown budget.training.geort config key(s)"),
+    (
+        "budget=smoke budget.training.geort.cloud_size=100",
+        "budget.training.geort: GeoRTConfig.cloud_size (100) must be >= batch_size (2048)",
+    ),
     ("+methods.nope.x=1", "methods.nope configures no registered method. Valid methods: "),
     ("+embodiment.foo=1", "Unknown key(s) embodiment.foo. Valid embodiment keys: name, menag"),
     ("embodiment.menagerie_root=5", "embodiment.menagerie_root=5 is not valid: expected a fold"),

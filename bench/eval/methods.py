@@ -11,11 +11,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, is_dataclass
 from importlib.metadata import entry_points, version
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 
-from bench.config import dataclass_from_cfg, expand_selection
+from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.errors import UnknownNameError
 from bench.eval.rollout import Controller, EvalConfig
 from bench.eval.task import Task
@@ -157,13 +157,42 @@ def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[s
     """
     factory = POLICIES.get(name) if name in POLICIES else RETARGETERS.get(name)
     options = {k: v for k, v in params.items() if k != "_target_"}
+    node = (budget.get("training") or {}).get(name)
     config_class = getattr(factory, "config_class", None)
     if is_dataclass(config_class):
         dataclass_from_cfg(config_class, options, f"methods.{name}")
     training_class = getattr(factory, "training_class", None)
     if is_dataclass(training_class):
-        node = (budget.get("training") or {}).get(name)
         dataclass_from_cfg(training_class, node, f"budget.training.{name}")
+    elif node is not None and name not in POLICIES:
+        if not getattr(factory, "needs_training_data", False):
+            raise ConfigError(
+                f"budget.training.{name}: method '{name}' learns nothing, so a budget cannot "
+                "size its training. Remove the entry; budgets size the training of: "
+                f"{', '.join(trained_retargeters())}, and the policies."
+            )
+        sizes_class = get_type_hints(config_class)["training"]
+        dataclass_from_cfg(
+            sizes_class, budget_training_options(options, node), f"budget.training.{name}"
+        )
+
+
+def trained_retargeters() -> list[str]:
+    """Registered retargeters that learn from the train split (``needs_training_data``)."""
+    return [
+        n for n in RETARGETERS.names() if getattr(RETARGETERS.get(n), "needs_training_data", False)
+    ]
+
+
+def budget_training_options(
+    options: Mapping[str, Any], sizes: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    """A learned retargeter's ``training`` options with the budget's sizes laid over them.
+
+    ``budget.training.<name>`` (e.g. the ``smoke`` budget's smaller GeoRT map) replaces those
+    fields of ``methods.<name>.training``; None leaves them as they are.
+    """
+    return {**(options.get("training") or {}), **(sizes or {})}
 
 
 def make_controller(name: str, params: Mapping[str, Any], context: MethodContext) -> Controller:
@@ -178,4 +207,7 @@ def make_controller(name: str, params: Mapping[str, Any], context: MethodContext
     factory = RETARGETERS.get(name)
     if getattr(factory, "needs_training_data", False):
         options["human_keypoints"] = training_keypoints(context.data)
+        sizes = (context.budget.get("training") or {}).get(name)
+        if sizes is not None:
+            options["training"] = budget_training_options(options, sizes)
     return OpenLoopRetargeting(make_retargeter(name, context.kinematics, **options))

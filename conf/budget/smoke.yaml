@@ -4,6 +4,13 @@ name: smoke
 max_objects: 2
 max_per_object: 1
 training:
+  # GeoRT's map, smaller than conf/retargeter/geort.yaml's (fields of its training config):
+  # a map that runs end to end, not a fitted one
+  geort:
+    fk_samples: 20000
+    fk_epochs: 2
+    epochs: 3
+    cloud_size: 10240
   dexh2r:
     total_steps: 256
     n_envs: 2

@@ -22,7 +22,7 @@ from bench.eval.cells import (
     select_demonstrations,
 )
 from bench.eval.job import run_job
-from bench.eval.methods import known_methods, resolve_methods
+from bench.eval.methods import budget_training_options, known_methods, resolve_methods
 from bench.eval.rollout import EvalConfig
 from bench.eval.task import build_task, raise_for_scale
 from bench.human.augmentation import AugmentationConfig
@@ -119,6 +119,20 @@ def test_cell_keys_ignore_other_methods_config_and_training_budget():
         data=FAST_DATA, scene=FAST_SCENE, budget=SMOKE, methods={"position": {"iterations": 2}}
     )
     assert cell_key(cell_config(cell, changed)) != base
+
+
+def test_a_budget_sizes_georts_map_and_enters_only_georts_key():
+    def key(method: str, training: dict) -> str:
+        budget = BudgetConfig(name="smoke", max_objects=1, max_per_object=1, training=training)
+        cell = Cell(embodiment="leap_ur5e", method=method, split="test_seen", seed=0)
+        return cell_key(cell_config(cell, replace(SETUP, budget=budget)))
+
+    sizes = {"geort": {"epochs": 3}}
+    assert key("geort", sizes) != key("geort", {})
+    assert key("position", sizes) == key("position", {})
+    laid = budget_training_options({"training": {"epochs": 8, "hidden": 64}}, {"epochs": 3})
+    assert laid == {"epochs": 3, "hidden": 64}
+    assert budget_training_options({"training": {"epochs": 8}}, None) == {"epochs": 8}
 
 
 def test_cell_keys_ignore_the_training_worker_count():
