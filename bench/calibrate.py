@@ -40,7 +40,7 @@ from bench.eval.calibration import (  # noqa: E402
 )
 from bench.human.pipeline import DataConfig, prepare_data  # noqa: E402
 from bench.paths import CONF_DIR  # noqa: E402
-from bench.results.store import code_commit, now_utc  # noqa: E402
+from bench.provenance import code_commit, now_utc  # noqa: E402
 from bench.scenes.table_top import SceneConfig  # noqa: E402
 
 

@@ -8,7 +8,7 @@ configuration: an unknown method, split or config key of ours (the message lists
 names), or a config Hydra could not compose (an unknown group option or key; Hydra's message,
 then ours).
 Sweeps (``+sweep=...``, ``+ablation=...``, ``-m``) run one job per cell; see
-:mod:`bench.eval.sweep`.
+:mod:`bench.harness.sweep`.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 from bench.config import ConfigError, check_yaml_files
 from bench.embodiments.menagerie import export_menagerie_root
 from bench.errors import BenchError
-from bench.eval.job import (
+from bench.harness.job import (
     INTERRUPTED_EXIT,
     job_line,
     plan_cells,
@@ -39,8 +39,8 @@ from bench.eval.job import (
     setup_from_cfg,
     write_status,
 )
-from bench.eval.logger import log_job
-from bench.eval.sweep import SweepCallback, progress_line, sweep_summary
+from bench.harness.logger import log_job
+from bench.harness.sweep import SweepCallback, progress_line, sweep_summary
 from bench.paths import CONF_DIR
 from bench.results.store import ResultsStore
 from bench.scenes.render import use_headless_gl

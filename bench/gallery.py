@@ -12,7 +12,7 @@ physics, budget ``cpu``), into ``--out`` (default ``docs/figures/gallery``):
   followed trajectory), one of them at the moment that shows it (never grasped: the
   demonstration's lift step; grasped late: the grasp; dropped and followed: the end).
 
-Episodes are run as their cells would run them (:func:`bench.eval.cells.evaluate_demonstration`)
+Episodes are run as their cells would run them (:func:`bench.harness.cells.evaluate_demonstration`)
 and filmed from their recorded states (:mod:`bench.eval.film`).
 
     python -m bench.gallery [--out DIR] [--episodes N] [overrides ...]
@@ -34,16 +34,16 @@ from omegaconf.errors import OmegaConfBaseException
 
 from bench.embodiments import EMBODIMENTS
 from bench.errors import BenchError
-from bench.eval.cells import (
+from bench.eval.film import EpisodeRecording, film
+from bench.eval.rollout import EpisodeResult
+from bench.harness.cells import (
     Cell,
     Setup,
     evaluate_demonstration,
     object_run,
     select_demonstrations,
 )
-from bench.eval.film import EpisodeRecording, film
-from bench.eval.job import compose_job, plan_cells, setup_from_cfg
-from bench.eval.rollout import EpisodeResult
+from bench.harness.job import compose_job, plan_cells, setup_from_cfg
 from bench.human.pipeline import prepare_data
 from bench.scenes.render import SceneCamera, preset_azimuth, with_caption, write_picture
 from bench.scenes.table_top import make_scene, scene_models_kept

@@ -35,7 +35,9 @@ from hydra.errors import HydraException
 from omegaconf.errors import OmegaConfBaseException
 
 from bench.errors import BenchError
-from bench.eval.cells import (
+from bench.eval.film import EpisodeRecording, film
+from bench.eval.rollout import EpisodeResult
+from bench.harness.cells import (
     Cell,
     Setup,
     cell_config,
@@ -43,9 +45,7 @@ from bench.eval.cells import (
     evaluate_demonstration,
     object_run,
 )
-from bench.eval.film import EpisodeRecording, film
-from bench.eval.job import compose_job, plan_cells, results_root, setup_from_cfg
-from bench.eval.rollout import EpisodeResult
+from bench.harness.job import compose_job, plan_cells, results_root, setup_from_cfg
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import prepare_data
 from bench.results.store import ResultsStore, cell_key

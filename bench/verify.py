@@ -1,7 +1,7 @@
 """``python -m bench.verify``: recompute stored cells at the current code and compare exactly.
 
 For each selected cell of a store (default: every kinematic cell) the stored config is
-rebuilt into a :class:`~bench.eval.cells.Setup`, the cell is evaluated again, and its records
+rebuilt into a :class:`~bench.harness.cells.Setup`, the cell is evaluated again, and its records
 are compared with the stored ones on every column but the timing and provenance ones
 (``wall_s``, ``commit``, ``machine``, ``created``). A cell is
 
@@ -39,11 +39,11 @@ import pandas as pd
 
 from bench.config import dataclass_from_cfg
 from bench.errors import BenchError
-from bench.eval.cells import BudgetConfig, Cell, Setup, cell_config, run_cell
-from bench.eval.job import results_root
-from bench.eval.methods import resolve_methods
 from bench.eval.rollout import EvalConfig
 from bench.fingerprint import code_fingerprint
+from bench.harness.cells import BudgetConfig, Cell, Setup, cell_config, run_cell
+from bench.harness.job import results_root
+from bench.harness.methods import resolve_methods
 from bench.human.pipeline import DataConfig
 from bench.objects import OBJECTS
 from bench.results.store import ResultsStore, cell_key
@@ -75,7 +75,7 @@ class CellCheck:
 
 
 def setup_from_record(config: dict[str, Any]) -> tuple[Cell, Setup]:
-    """The cell and setup a stored cell config (:func:`~bench.eval.cells.cell_config`) names.
+    """The cell and setup a stored cell config (:func:`~bench.harness.cells.cell_config`) names.
 
     Raises:
         ConfigError: the stored config no longer builds (a field was removed or retyped).

@@ -52,7 +52,7 @@ hydra:
     subdir: ${short_dirname:${hydra.job.override_dirname}}  # bench.cli.short_dirname
   callbacks:
     sweep_summary:
-      _target_: bench.eval.sweep.SweepCallback
+      _target_: bench.harness.sweep.SweepCallback
   help:
     header: |
       bench: transferring human hand motion to dexterous robot hands.

@@ -1,7 +1,7 @@
 """Every ``python -m bench ...`` command in the README, CONTRIBUTING.md and docs/ is valid.
 
 Main-job commands (``python -m bench <overrides>``) are composed and planned exactly as the CLI
-does before it runs a cell (:func:`bench.eval.job.plan_cells`, :func:`setup_from_cfg`): an
+does before it runs a cell (:func:`bench.harness.job.plan_cells`, :func:`setup_from_cfg`): an
 unknown name, key or value fails here as it would exit 2 there. A multirun's comma lists are
 expanded into every combination. The other entry points (``python -m bench.<module>``) must
 exist and answer ``--help`` with exit status 0. Running every command in full would take hours
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.eval.job import compose_job, plan_cells, setup_from_cfg
+from bench.harness.job import compose_job, plan_cells, setup_from_cfg
 
 ROOT = Path(__file__).parents[1]
 DOCUMENTS = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted((ROOT / "docs").glob("*.md"))]

@@ -1,7 +1,5 @@
-"""The layer map of CONTRIBUTING.md: every import of a ``bench`` module runs down the layers.
-
-The imports that still run upward are listed in :data:`KNOWN_UPWARD` (issue #31 removes them):
-a new upward import fails, and so does a listed one that is gone (take it off the list).
+"""The layer map of CONTRIBUTING.md: every import of a ``bench`` module runs down the layers,
+and ``bench``'s packages import each other without a cycle.
 """
 
 from __future__ import annotations
@@ -12,30 +10,26 @@ from pathlib import Path
 import bench
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundations", ("bench", "bench.errors", "bench.registry", "bench.config", "bench.paths")),
-    ("foundations", ("bench.fingerprint",)),
+    (
+        "foundations",
+        (
+            "bench",
+            "bench.errors",
+            "bench.registry",
+            "bench.config",
+            "bench.paths",
+            "bench.fingerprint",
+            "bench.provenance",
+            "bench.keypoints",
+        ),
+    ),
     ("assets", ("bench.objects", "bench.embodiments")),
     ("scenes", ("bench.scenes",)),
     ("human data", ("bench.human",)),
     ("retargeters", ("bench.retargeters",)),
-    (
-        "protocol",
-        (
-            "bench.eval",
-            "bench.eval.task",
-            "bench.eval.rollout",
-            "bench.eval.metrics",
-            "bench.eval.methods",
-            "bench.eval.film",
-            "bench.eval.calibration",
-        ),
-    ),
+    ("protocol", ("bench.eval",)),
     ("methods", ("bench.policies",)),
-    (
-        "harness",
-        ("bench.eval.cells", "bench.eval.job", "bench.eval.sweep", "bench.eval.logger"),
-    ),
-    ("harness", ("bench.results",)),
+    ("harness", ("bench.harness", "bench.results")),
     (
         "commands",
         (
@@ -52,18 +46,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 """(layer, module prefixes), bottom first; a module belongs to its longest matching prefix."""
 
 ORDER = {name: rank for rank, name in enumerate(dict.fromkeys(name for name, _ in LAYERS))}
-
-KNOWN_UPWARD = {
-    ("bench.embodiments.spec", "bench.human.demonstration"),
-    ("bench.eval.methods", "bench.policies"),
-    ("bench.eval.methods", "bench.results.schema"),
-    ("bench.eval.methods", "bench.results.store"),
-    ("bench.policies.dexh2r", "bench.results.store"),
-    ("bench.policies.training", "bench.results.stats"),
-    ("bench.policies.training", "bench.results.store"),
-    ("bench.policies.vividex_sp", "bench.eval.cells"),
-}
-"""(importer, imported) pairs that run up the layers today."""
 
 
 def layer_of(module: str) -> str:
@@ -101,16 +83,56 @@ def test_every_module_is_in_a_layer():
         layer_of(importer), layer_of(imported)
 
 
-def test_imports_run_down_the_layers_but_for_the_known_ones():
+def test_imports_run_down_the_layers():
     upward = {
         (importer, imported)
         for importer, imported in bench_imports()
         if ORDER[layer_of(imported)] > ORDER[layer_of(importer)]
     }
-    assert upward - KNOWN_UPWARD == set(), "new imports up the layer map (CONTRIBUTING.md)"
-    assert KNOWN_UPWARD - upward == set(), "gone: take them off KNOWN_UPWARD"
+    assert upward == set(), "imports up the layer map (CONTRIBUTING.md)"
 
 
 def test_an_upward_import_is_caught():
-    assert ORDER[layer_of("bench.eval.cells")] > ORDER[layer_of("bench.retargeters.position")]
-    assert ORDER[layer_of("bench.eval.rollout")] < ORDER[layer_of("bench.eval.cells")]
+    assert ORDER[layer_of("bench.harness.cells")] > ORDER[layer_of("bench.retargeters.position")]
+    assert ORDER[layer_of("bench.eval.rollout")] < ORDER[layer_of("bench.harness.cells")]
+
+
+def package_of(module: str) -> str:
+    """``bench.X`` for a module of the package or subpackage X (``bench`` for ``bench`` itself)."""
+    return ".".join(module.split(".")[:2])
+
+
+def package_cycles(pairs: set[tuple[str, str]]) -> list[list[str]]:
+    """Cycles of the package graph of ``pairs`` (importer, imported), one per package on one."""
+    graph: dict[str, set[str]] = {}
+    for importer, imported in pairs:
+        a, b = package_of(importer), package_of(imported)
+        if a != b:
+            graph.setdefault(a, set()).add(b)
+    cycles, done = [], set()
+
+    def visit(node: str, path: list[str]) -> None:
+        if node in path:
+            cycles.append([*path[path.index(node) :], node])
+            return
+        if node in done:
+            return
+        for nxt in sorted(graph.get(node, ())):
+            visit(nxt, [*path, node])
+        done.add(node)
+
+    for node in sorted(graph):
+        visit(node, [])
+    return cycles
+
+
+def test_no_import_cycle_among_the_packages():
+    assert package_cycles(bench_imports()) == []
+
+
+def test_a_package_cycle_is_caught():
+    pairs = {
+        ("bench.eval.cells", "bench.policies.dexh2r"),
+        ("bench.policies.env", "bench.eval.task"),
+    }
+    assert package_cycles(pairs) == [["bench.eval", "bench.policies", "bench.eval"]]

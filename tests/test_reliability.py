@@ -2,8 +2,8 @@
 truncated and stale results are handled (resumed, quarantined, reported).
 
 The battery composes each command line with Hydra's compose API and runs the checks that
-``python -m bench`` runs before any cell (:func:`bench.eval.job.plan_cells`,
-:func:`bench.eval.job.setup_from_cfg`); a few go through the real command line for the exit
+``python -m bench`` runs before any cell (:func:`bench.harness.job.plan_cells`,
+:func:`bench.harness.job.setup_from_cfg`); a few go through the real command line for the exit
 status and the one-line message.
 """
 
@@ -22,11 +22,11 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from bench.errors import BenchError
-from bench.eval.job import plan_cells, setup_from_cfg
+from bench.harness.job import plan_cells, setup_from_cfg
 from bench.paths import CONF_DIR, REPO_ROOT
 
 from .eval import FAST_OVERRIDES
-from .eval.test_cli import bench_command, cell_files, run_bench
+from .harness.test_cli import bench_command, cell_files, run_bench
 
 TOP_LEVEL = "Valid top-level keys: embodiment, data, scene, eval, budget, logger, methods,"
 DIVIDES = "expected a step that divides control_dt=0.1 s into a whole number of substeps."

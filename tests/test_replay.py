@@ -13,7 +13,7 @@ from bench.results.store import ResultsStore
 from bench.verify import main as verify_main
 
 from .eval import FAST_OVERRIDES
-from .eval.test_cli import cell_files, run_bench
+from .harness.test_cli import cell_files, run_bench
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import pytest
 from bench.results.store import ResultsStore
 from bench.verify import compare_records, main
 
-from .eval.test_cli import cell_files, run_bench
+from .harness.test_cli import cell_files, run_bench
 
 
 @pytest.fixture(scope="module")

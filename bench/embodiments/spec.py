@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bench.human.demonstration import FINGER_MIDDLES, FINGERTIPS
+from bench.keypoints import FINGER_MIDDLES, FINGERTIPS
 
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "little")
 

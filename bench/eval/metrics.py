@@ -145,3 +145,10 @@ def score_episode(trace: EpisodeTrace, criteria: SuccessCriteria) -> EpisodeScor
         "none",
         max_lift,
     )
+
+
+def curve_window(iterations: int, window: int | None = None) -> int:
+    """Rolling-mean window over a learning curve of ``iterations`` rows: ``window``, by default
+    w = max(5, iterations / 10), at most all of it (a training's ``converged_iteration`` and
+    the learning-curve figures smooth with it)."""
+    return min(iterations, window or max(5, iterations // 10))

@@ -18,14 +18,14 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 
 from bench.errors import DataFormatError
+from bench.keypoints import (  # FINGER_MIDDLES, FINGERTIPS, WRIST: re-exported, their old home
+    FINGER_MIDDLES,  # noqa: F401
+    FINGERTIPS,  # noqa: F401
+    NUM_KEYPOINTS,
+    WRIST,  # noqa: F401
+)
 
 SCHEMA_VERSION = 1
-NUM_KEYPOINTS = 21
-WRIST = 0
-FINGERTIPS = (4, 8, 12, 16, 20)
-"""Thumb, index, middle, ring, little fingertips."""
-FINGER_MIDDLES = (2, 6, 10, 14, 18)
-"""The second keypoint per finger used by position retargeting: thumb MCP, then the PIPs."""
 
 T = TypeVar("T")
 

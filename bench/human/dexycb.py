@@ -49,7 +49,8 @@ from scipy.spatial.transform import Rotation, Slerp
 from trimesh import triangles as trimesh_triangles
 
 from bench.errors import MissingAssetError
-from bench.human.demonstration import NUM_KEYPOINTS, Demonstration
+from bench.human.demonstration import Demonstration
+from bench.keypoints import NUM_KEYPOINTS
 from bench.objects import OBJECTS, load_mesh, object_spec
 
 log = logging.getLogger(__name__)

@@ -33,7 +33,8 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from bench.config import require
-from bench.human.demonstration import FINGERTIPS, Demonstration
+from bench.human.demonstration import Demonstration
+from bench.keypoints import FINGERTIPS
 from bench.objects import load_mesh
 from bench.scenes.table_top import SceneConfig, add_object
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench.errors import DataFormatError
-from bench.human.demonstration import WRIST
+from bench.keypoints import WRIST
 
 INDEX_MCP, MIDDLE_MCP, RING_MCP, LITTLE_MCP = 5, 9, 13, 17
 PALM_KEYPOINTS = (WRIST, INDEX_MCP, MIDDLE_MCP, RING_MCP, LITTLE_MCP)

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bench.human.demonstration import FINGERTIPS, WRIST
 from bench.human.hand_frames import wrist_frame
+from bench.keypoints import FINGERTIPS, WRIST
 
 FINGER_NAMES = ("index", "middle", "ring", "little")
 FLEXION_NAMES = (

@@ -31,8 +31,9 @@ from typing import Literal
 import numpy as np
 
 from bench.errors import DataFormatError
-from bench.human.demonstration import NUM_KEYPOINTS, WRIST, Demonstration, HandSide
+from bench.human.demonstration import Demonstration, HandSide
 from bench.human.dexycb import fill_gaps
+from bench.keypoints import NUM_KEYPOINTS, WRIST
 
 Units = Literal["m", "cm", "mm"]
 Frame = Literal["table", "camera"]

@@ -1,6 +1,6 @@
 """Learned closed-loop policies (the RL methods): one registry, one module per method.
 
-A policy factory ``f(context: bench.eval.methods.MethodContext, **config) -> Controller``
+A policy factory ``f(context: bench.eval.contract.MethodContext, **config) -> Controller``
 is registered under the method's name, by our modules or by third-party packages in the
 ``bench.policies`` entry-point group; the evaluation harness rolls the returned controller
 out exactly like a retargeter (:mod:`bench.eval.rollout`). A factory may carry

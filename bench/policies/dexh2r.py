@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import shutil
 from collections import Counter
 from dataclasses import asdict, dataclass, field, replace
 from functools import partial
@@ -52,7 +51,7 @@ from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
 if TYPE_CHECKING:
-    from bench.eval.methods import MethodContext
+    from bench.eval.contract import MethodContext
 
 log = logging.getLogger(__name__)
 
@@ -302,27 +301,6 @@ def _cached_references(
     return table
 
 
-def publish_training(
-    results_dir: Path, run_dir: Path, summary: TrainingSummary, record: dict[str, Any]
-) -> None:
-    """Writes the run's training record and copies its curves (CSV, PNG) into the store.
-
-    Runs are content-addressed, so a record already stored under the run's key describes
-    this very training: it is kept (with its own commit and date), not rewritten by a
-    later job that reuses the cached policy.
-    """
-    from bench.results.store import ResultsStore  # the store imports the eval harness
-
-    store = ResultsStore(results_dir)
-    key = run_dir.name
-    if store.has_training(key):
-        return
-    store.write_training(key, record)
-    curves = store.curves_path(key)
-    shutil.copyfile(run_dir / "curves.csv", curves)
-    shutil.copyfile(run_dir / "curves.png", curves.with_suffix(".png"))
-
-
 def dexh2r_policy(context: MethodContext, **options: Any) -> ResidualPolicyController:
     """The DexH2R controller for ``context``'s embodiment (``options``: :class:`DexH2RConfig`).
 
@@ -341,19 +319,12 @@ def dexh2r_policy(context: MethodContext, **options: Any) -> ResidualPolicyContr
         scene_config=context.scene_config,
         eval_config=context.eval_config,
     )
-    if context.results_dir is not None and (context.results_dir, run_dir) not in _PUBLISHED:
-        _PUBLISHED.add((context.results_dir, run_dir))
-        publish_training(
-            context.results_dir,
-            run_dir,
-            summary,
-            context.training_record(**summary.record_values(run_dir.name, "dexh2r")),
-        )
+    if context.record_training is not None:
+        context.record_training(summary.record_values(run_dir.name, "dexh2r"), run_dir)
     return ResidualPolicyController(_load_cached(run_dir), config.residual())
 
 
 _LOADED: dict[Path, TrainedPolicy] = {}
-_PUBLISHED: set[tuple[Path, Path]] = set()
 
 
 def _load_cached(run_dir: Path) -> TrainedPolicy:

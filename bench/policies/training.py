@@ -38,6 +38,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
 from bench.config import ConfigError, InvalidValue, require
+from bench.eval.metrics import curve_window
 from bench.fingerprint import code_fingerprint
 from bench.policies.normalizer import ObservationNormalizer
 from bench.policies.storage import (
@@ -50,8 +51,7 @@ from bench.policies.storage import (
 )
 from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv
 from bench.policies.worker_rollouts import ALGORITHMS
-from bench.results.stats import curve_window
-from bench.results.store import code_commit, machine, now_utc
+from bench.provenance import code_commit, machine, now_utc
 from bench.scenes.table_top import SceneConfig
 
 log = logging.getLogger(__name__)

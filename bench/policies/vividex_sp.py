@@ -67,12 +67,13 @@ import numpy as np
 from bench.config import dataclass_from_cfg, require
 from bench.errors import DataFormatError, SimulationUnstableError
 from bench.eval.rollout import EvalConfig, perturbed_pose
+from bench.eval.selection import SPLITS, BudgetConfig, select_demonstrations
 from bench.eval.task import Task, primitive_settings
 from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration
 from bench.paths import cache_dir, file_lock
 from bench.policies import POLICIES
-from bench.policies.dexh2r import publish_training, run_key
+from bench.policies.dexh2r import run_key
 from bench.policies.env import ResidualEnv, observation_space
 from bench.policies.training import (
     PPOConfig,
@@ -91,7 +92,7 @@ from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
 if TYPE_CHECKING:
-    from bench.eval.methods import MethodContext
+    from bench.eval.contract import MethodContext
 
 log = logging.getLogger(__name__)
 
@@ -569,7 +570,7 @@ def evaluation_subset(
 ) -> list[Demonstration]:
     """The demonstrations of a cell (``demos``) that ViViDex-SP trains and evaluates.
 
-    The hook for :func:`bench.eval.cells.run_cell` (``select_demonstrations`` of the factory):
+    The hook for :func:`bench.harness.cells.run_cell` (``select_demonstrations`` of the factory):
     ``budget`` is the cell's budget as a mapping (``asdict(BudgetConfig)``).
     """
     return select_trajectories(demos, training_settings(budget))
@@ -578,8 +579,6 @@ def evaluation_subset(
 def _cell_demonstrations(context: MethodContext, demo_id: str) -> list[Demonstration] | None:
     """The demonstrations of the cell that evaluates ``demo_id`` (its test split, the budget's
     per-object subset), or None when no test split of ``context.data`` holds it."""
-    from bench.eval.cells import SPLITS, BudgetConfig, select_demonstrations  # imports us
-
     budget = BudgetConfig(**dict(context.budget))
     for split in SPLITS:
         demos = context.data.split(split)
@@ -674,16 +673,8 @@ class StatePolicyController:
         self._episode = StatePolicyEpisode(task, scene, self.config, pregrasp, tips)
 
     def _publish(self, run_dir: Path, summary: TrainingSummary) -> None:
-        results_dir = self.context.results_dir
-        if results_dir is None or (results_dir, run_dir) in _PUBLISHED:
-            return
-        _PUBLISHED.add((results_dir, run_dir))
-        publish_training(
-            results_dir,
-            run_dir,
-            summary,
-            self.context.training_record(**summary.record_values(run_dir.name, METHOD)),
-        )
+        if self.context.record_training is not None:
+            self.context.record_training(summary.record_values(run_dir.name, METHOD), run_dir)
 
     def act(self, step: int, scene: Scene) -> np.ndarray:
         episode = self._episode
@@ -694,9 +685,6 @@ class StatePolicyController:
     @property
     def failures(self) -> int:
         return 0
-
-
-_PUBLISHED: set[tuple[Path, Path]] = set()
 
 
 def vividex_sp_policy(context: MethodContext, **options: Any) -> StatePolicyController:

@@ -18,8 +18,9 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from bench.eval.metrics import curve_window
 from bench.results.schema import FAILURE_REASONS
-from bench.results.stats import Estimate, curve_window, summarize
+from bench.results.stats import Estimate, summarize
 from bench.results.tables import (
     ABLATION_VARIANTS,
     DEFAULT_VARIANT,
@@ -215,7 +216,7 @@ def plot_learning_curves(
     A column per embodiment, a row per rate. Each line is one ``dexh2r`` training record of one
     budget (``run`` → its learning curve in ``curves``): solid for the default variant, dashed
     for an ablation, smoothed by a rolling mean over w = max(5, iterations / 10) iterations
-    (:func:`~bench.results.stats.curve_window`, as ``converged_iteration``; partial windows at
+    (:func:`~bench.eval.metrics.curve_window`, as ``converged_iteration``; partial windows at
     the start).
 
     Returns:

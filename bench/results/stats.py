@@ -18,17 +18,13 @@ import numpy as np
 import pandas as pd
 import scipy.stats
 
+from bench.eval.metrics import curve_window  # noqa: F401 (re-exported)
+
 METRICS: Final = ("sr_grasp", "sr_follow", "e_p", "e_r")
 """The paper's four metrics, in the order of its tables."""
 
 RATE_METRICS: Final = frozenset({"sr_grasp", "sr_follow"})
 """Metrics that are success rates (higher is better); the others are errors (lower is better)."""
-
-
-def curve_window(iterations: int, window: int | None = None) -> int:
-    """Rolling-mean window over a learning curve of ``iterations`` rows: ``window``, by default
-    w = max(5, iterations / 10), at most all of it."""
-    return min(iterations, window or max(5, iterations // 10))
 
 
 def bootstrap_ci(

@@ -24,12 +24,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import platform
-import subprocess
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from datetime import UTC, datetime
-from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +36,7 @@ import pyarrow.parquet as pq
 
 from bench.errors import BenchError, DataFormatError
 from bench.fingerprint import code_fingerprint
-from bench.paths import REPO_ROOT
+from bench.provenance import code_commit, machine, now_utc
 from bench.results.schema import (
     COLUMNS,
     CURVE_COLUMNS,
@@ -51,8 +47,6 @@ from bench.results.schema import (
 )
 
 _META_KEY = b"bench"
-_OUTPUTS = (":(exclude)results", ":(exclude)paper_tables")
-"""Pathspecs of the published outputs, which ``code_commit``'s dirty check ignores."""
 
 
 class StoreSchemaError(BenchError, RuntimeError):
@@ -63,43 +57,6 @@ def cell_key(config: Mapping[str, Any]) -> str:
     """16 hex digits of sha256(canonical JSON of ``config`` + schema version)."""
     blob = json.dumps({"schema": SCHEMA_VERSION, "config": config}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-@cache
-def code_commit() -> str:
-    """``git rev-parse HEAD`` of the checkout, ``+dirty`` if tracked files are modified.
-
-    The published outputs (``results/``, ``paper_tables/``) do not count as modifications: a
-    run that writes into the store must not mark its own later records dirty.
-    """
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", *_OUTPUTS],
-            cwd=REPO_ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + ("+dirty" if dirty else "")
-
-
-@cache
-def machine() -> str:
-    """A short description of this machine: host, CPU count, OS, Python."""
-    return (
-        f"{platform.node()} ({os.cpu_count()} CPUs, {platform.system()} {platform.machine()}, "
-        f"Python {platform.python_version()})"
-    )
-
-
-def now_utc() -> str:
-    """The current UTC time, ISO 8601, seconds."""
-    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def _atomic_write_bytes(path: Path, write: Any) -> None:

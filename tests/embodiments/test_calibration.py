@@ -180,7 +180,7 @@ def test_a_job_without_its_calibration_stops_before_any_cell(tmp_path: Path, mon
     from hydra import compose, initialize_config_dir
 
     from bench.embodiments import calibration as calibration_module
-    from bench.eval.job import plan_cells
+    from bench.harness.job import plan_cells
     from bench.paths import CONF_DIR
 
     monkeypatch.setattr(calibration_module, "CALIBRATION_DIR", tmp_path)

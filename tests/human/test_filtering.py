@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from bench.human.demonstration import FINGERTIPS, Demonstration
+from bench.human.demonstration import Demonstration
 from bench.human.filtering import (
     FINGERTIP_PENETRATION,
     NO_FINGER_CONTACT,
@@ -26,6 +26,7 @@ from bench.human.filtering import (
     filter_demonstrations,
     settle_motion,
 )
+from bench.keypoints import FINGERTIPS
 from bench.objects import center_of_mass_offset, load_mesh, rest_height
 
 CAN = "005_tomato_soup_can"

@@ -20,8 +20,8 @@ from omegaconf import OmegaConf
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from bench.config import ConfigError, dataclass_from_cfg
-from bench.eval.cells import BudgetConfig, Cell, Setup, run_cell
 from bench.eval.task import primitive_settings
+from bench.harness.cells import BudgetConfig, Cell, Setup, run_cell
 from bench.paths import CONF_DIR, cache_dir
 from bench.policies import dexh2r as dexh2r_module
 from bench.policies.dexh2r import DexH2RTraining
@@ -35,8 +35,8 @@ from bench.policies.training import (
     result_settings,
     training_scene,
 )
-from bench.results.schema import SCHEMA_VERSION
-from bench.results.store import ResultsStore, code_commit, machine
+from bench.provenance import code_commit, machine
+from bench.results.store import ResultsStore
 from bench.scenes.table_top import scene_settings
 from tests.eval import FAST_DATA, FAST_SCENE
 from tests.policies import TINY, TinyEnv, train_tiny
@@ -281,48 +281,6 @@ def test_converged_iteration(sr_follow, kwargs, expected):
 def test_converged_iteration_reports_the_iteration_column():
     frame = pd.DataFrame({"iteration": [11, 12, 13], "sr_follow": [0.0, 1.0, 1.0]})
     assert converged_iteration(frame, window=1) == 12
-
-
-def test_publishing_keeps_a_stored_record_of_the_same_run(tmp_path):
-    run_dir = tmp_path / "run1"
-    run_dir.mkdir()
-    for name in ("curves.csv", "curves.png"):
-        (run_dir / name).write_text(name)
-    summary = TrainingSummary(
-        train_s=10.0,
-        iterations=2,
-        env_steps=256,
-        converged_iteration=1,
-        unstable_episodes=0,
-        final_sr_grasp=0.5,
-        final_sr_follow=0.0,
-    )
-
-    def record(commit: str) -> dict:
-        return {
-            "run": "run1",
-            "embodiment": "leap_ur5e",
-            "method": "dexh2r",
-            "variant": "default",
-            "budget": "smoke",
-            "seed": 0,
-            "train_s": 10.0,
-            "iterations": 2,
-            "converged_iteration": 1,
-            "env_steps": 256,
-            "commit": commit,
-            "fingerprint": "0123456789abcdef",
-            "machine": "test",
-            "created": "2026-12-17T00:00:00+00:00",
-            "schema_version": SCHEMA_VERSION,
-        }
-
-    results = tmp_path / "results"
-    dexh2r_module.publish_training(results, run_dir, summary, record("trained-here"))
-    dexh2r_module.publish_training(results, run_dir, summary, record("reused-later"))
-    [stored] = ResultsStore(results).load_training().to_dict("records")
-    assert stored["commit"] == "trained-here"
-    assert (results / "training" / "run1.csv").read_text() == "curves.csv"
 
 
 def test_converged_iteration_ignores_a_lucky_start_of_a_long_run():

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from bench.errors import DataFormatError
-from bench.eval.cells import BudgetConfig
-from bench.eval.methods import MethodContext, make_controller
+from bench.eval.contract import MethodContext
 from bench.eval.rollout import EvalConfig, run_episode
 from bench.eval.task import Task, build_task
+from bench.harness.cells import BudgetConfig, Cell, Setup, training_recorder
+from bench.harness.methods import make_controller
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import prepare_data
 from bench.policies import POLICIES
@@ -231,7 +232,11 @@ def context_for(task: Task, scene, kinematics, tmp_path, training: dict) -> Meth
         budget={**asdict(BudgetConfig(name="smoke")), "training": {"vividex_sp": training}},
         scene_config=FAST_SCENE,
         eval_config=EvalConfig(),
-        results_dir=tmp_path / "results",
+        record_training=training_recorder(
+            Cell(embodiment="leap_ur5e", method="vividex_sp", split="test_seen", seed=0),
+            Setup(budget=BudgetConfig(name="smoke")),
+            tmp_path / "results",
+        ),
     )
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
 
 import pandas as pd
 import pytest
@@ -154,30 +153,3 @@ def test_failures_are_recorded_and_cleared_by_a_later_success(tmp_path):
     assert not store.has_cell("k")
     store.write_cell("k", [record()], {"a": 1})
     assert store.failures() == []
-
-
-def test_code_commit_ignores_the_published_outputs(tmp_path, monkeypatch):
-    def git(*args):
-        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
-
-    for folder in ("bench", "results", "paper_tables"):
-        (tmp_path / folder).mkdir()
-        (tmp_path / folder / "file.txt").write_text("a")
-    git("init", "-q")
-    git("add", ".")
-    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "init")
-    head = subprocess.run(
-        ["git", "rev-parse", "HEAD"], cwd=tmp_path, capture_output=True, text=True, check=True
-    ).stdout.strip()
-    monkeypatch.setattr(store_module, "REPO_ROOT", tmp_path)
-
-    def commit() -> str:
-        store_module.code_commit.cache_clear()
-        return store_module.code_commit()
-
-    (tmp_path / "results" / "file.txt").write_text("b")
-    (tmp_path / "paper_tables" / "file.txt").write_text("b")
-    assert commit() == head
-    (tmp_path / "bench" / "file.txt").write_text("b")
-    assert commit() == f"{head}+dirty"
-    store_module.code_commit.cache_clear()

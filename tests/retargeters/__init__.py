@@ -13,8 +13,8 @@ from functools import cache
 
 import numpy as np
 
-from bench.human.demonstration import WRIST
 from bench.human.hand_frames import INDEX_MCP, LITTLE_MCP, MIDDLE_MCP, RING_MCP
+from bench.keypoints import WRIST
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene
 

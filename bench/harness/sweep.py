@@ -29,8 +29,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from bench.embodiments import EMBODIMENTS
 from bench.errors import BenchError
-from bench.eval.cells import cell_config
-from bench.eval.job import (
+from bench.harness.cells import cell_config
+from bench.harness.job import (
     SWEEP_ID_VARIABLE,
     combined_table,
     estimate_seconds,
@@ -42,7 +42,7 @@ from bench.eval.job import (
     summarize_sweep,
     sweep_progress,
 )
-from bench.eval.methods import resolve_methods
+from bench.harness.methods import resolve_methods
 from bench.results.store import ResultsStore, cell_key
 
 
@@ -200,7 +200,7 @@ def write_plan(sweep_dir: str | os.PathLike[str], plan: SweepPlan) -> None:
 
 
 def progress_line(sweep_dir: str | os.PathLike[str]) -> str:
-    """The sweep's progress so far (:func:`~bench.eval.job.sweep_progress`), for a job that
+    """The sweep's progress so far (:func:`~bench.harness.job.sweep_progress`), for a job that
     just finished; empty when the sweep has no plan (started by an older bench)."""
     path = plan_path(sweep_dir)
     if not path.is_file():

@@ -9,9 +9,9 @@ import time
 import pytest
 from omegaconf import OmegaConf
 
-from bench.eval.cells import Cell
-from bench.eval.job import SWEEP_ID_VARIABLE, estimate_seconds, sweep_progress
-from bench.eval.sweep import SweepCallback, SweepPlan
+from bench.harness.cells import Cell
+from bench.harness.job import SWEEP_ID_VARIABLE, estimate_seconds, sweep_progress
+from bench.harness.sweep import SweepCallback, SweepPlan
 
 
 def write_job(directory, sweep_id: str, status: str) -> None:

@@ -17,7 +17,7 @@ from bench.config import dataclass_from_cfg
 from bench.results.stats import metric_means
 
 if TYPE_CHECKING:
-    from bench.eval.job import JobReport
+    from bench.harness.job import JobReport
 
 
 @dataclass(frozen=True, kw_only=True)

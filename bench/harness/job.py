@@ -24,15 +24,16 @@ from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.embodiments import EMBODIMENTS
 from bench.embodiments.calibration import load_calibration
 from bench.errors import BenchError, DataFormatError
-from bench.eval.cells import SPLIT_SETS, SPLITS, BudgetConfig, Cell, Setup, cell_config, run_cell
-from bench.eval.logger import logger_config
-from bench.eval.methods import METHOD_SETS, check_method_options, known_methods, resolve_methods
 from bench.eval.rollout import EvalConfig
 from bench.fingerprint import code_fingerprint
+from bench.harness.cells import SPLIT_SETS, SPLITS, BudgetConfig, Cell, Setup, cell_config, run_cell
+from bench.harness.logger import logger_config
+from bench.harness.methods import METHOD_SETS, check_method_options, known_methods, resolve_methods
 from bench.human.pipeline import DataConfig
 from bench.paths import CONF_DIR, REPO_ROOT
+from bench.provenance import code_commit
 from bench.results.stats import metric_means
-from bench.results.store import ResultsStore, cell_key, code_commit
+from bench.results.store import ResultsStore, cell_key
 from bench.scenes.table_top import SceneConfig
 
 log = logging.getLogger(__name__)

@@ -12,14 +12,13 @@ import pytest
 from omegaconf import OmegaConf
 
 from bench.config import dataclass_from_cfg
-from bench.eval.cells import BudgetConfig
-from bench.eval.methods import METHOD_SETS
 from bench.eval.rollout import EvalConfig
+from bench.harness.cells import BudgetConfig
+from bench.harness.methods import METHOD_SETS, check_method_options
 from bench.paths import CONF_DIR
 from bench.policies.dexh2r import DexH2RTraining
 from bench.policies.vividex_sp import training_settings as vividex_training_settings
-
-from . import FAST_OVERRIDES
+from tests.eval import FAST_OVERRIDES
 
 
 def bench_command(tmp_path: Path, *overrides: str) -> list[str]:
@@ -166,9 +165,12 @@ def test_config_files_match_the_dataclasses_and_the_sweeps_name_every_method():
     assert all(b.name == stem for stem, b in budgets.items())
     assert replace(budgets["cpu"], training={}) == BudgetConfig()  # the default budget
     for budget in budgets.values():  # every RL method has valid training sizes in each
-        assert set(budget.training) == set(METHOD_SETS["rl"])
+        assert set(METHOD_SETS["rl"]) <= set(budget.training) <= {*METHOD_SETS["rl"], "geort"}
         DexH2RTraining(**budget.training["dexh2r"])
         vividex_training_settings(asdict(budget))
+        for method in budget.training:  # and each entry passes the job's own check
+            check_method_options(method, {}, asdict(budget))
+    assert "geort" in budgets["smoke"].training and "geort" not in budgets["cpu"].training
     sweep = OmegaConf.load(CONF_DIR / "sweep" / "table_simulation.yaml")
     assert sweep.hydra.sweeper.params.method.split(",") == list(
         METHOD_SETS["kinematic"] + METHOD_SETS["rl"]

@@ -9,8 +9,8 @@ import pytest
 from omegaconf import OmegaConf
 
 from bench.config import ConfigError
-from bench.eval.job import JobReport
-from bench.eval.logger import cell_metrics, log_job
+from bench.harness.job import JobReport
+from bench.harness.logger import cell_metrics, log_job
 
 
 def report() -> JobReport:

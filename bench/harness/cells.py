@@ -11,6 +11,7 @@ record per demonstration (:data:`bench.results.schema.COLUMNS`).
 from __future__ import annotations
 
 import hashlib
+import shutil
 import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
@@ -21,12 +22,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from bench.config import require
 from bench.embodiments import EMBODIMENTS
 from bench.embodiments.calibration import load_calibration
 from bench.errors import BenchError, DataFormatError
+from bench.eval.contract import MethodContext, TrainingRecorder
 from bench.eval.film import EpisodeRecording, film_file, save_film
-from bench.eval.methods import MethodContext, make_controller, method_origin
 from bench.eval.rollout import (
     Controller,
     EpisodeObserver,
@@ -36,48 +36,28 @@ from bench.eval.rollout import (
     perturbed_pose,
     run_episode,
 )
+from bench.eval.selection import (  # noqa: F401 (SPLIT_SETS re-exported)
+    SPLIT_SETS,
+    SPLITS,
+    BudgetConfig,
+    select_demonstrations,
+)
 from bench.eval.task import build_task
+from bench.fingerprint import code_fingerprint
+from bench.harness.methods import make_controller, method_origin
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, PreparedData, prepare_data
 from bench.policies import POLICIES
 from bench.policies.training import result_settings
+from bench.provenance import code_commit, machine, now_utc
 from bench.results.schema import SCHEMA_VERSION
-from bench.results.store import code_commit, machine, now_utc
+from bench.results.store import ResultsStore
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
 
 class EmptyCellError(BenchError, ValueError):
     """A cell would evaluate zero episodes."""
-
-
-SPLITS = ("test_seen", "test_unseen")
-SPLIT_SETS: Mapping[str, tuple[str, ...]] = {"test": SPLITS}
-"""``split=test`` stands for both test splits."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class BudgetConfig:
-    """How much to evaluate and train (config group ``budget``).
-
-    Attributes:
-        name: ``smoke`` (CI), ``cpu`` (a 2-core machine) or ``paper`` (the paper's scale).
-        max_objects: Evaluate only the first N objects of each split (sorted by name); None: all.
-        max_per_object: Evaluate at most N demonstrations per object, evenly spaced through the
-            object's demonstrations sorted by id (a fixed subset, the same for every method and
-            seed); None: all.
-        training: Training sizes of the learned methods, by method name.
-    """
-
-    name: str = "cpu"
-    max_objects: int | None = None
-    max_per_object: int | None = 3
-    training: dict[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        for key in ("max_objects", "max_per_object"):
-            value = getattr(self, key)
-            require(value is None or value >= 1, key, value, "an integer >= 1, or null for all")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -134,22 +114,6 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
         },
         "variant": setup.variant,
     }
-
-
-def select_demonstrations(
-    demos: tuple[Demonstration, ...], budget: BudgetConfig
-) -> list[Demonstration]:
-    """The budget's fixed subset of ``demos``, ordered by object then id."""
-    ordered = sorted(demos, key=lambda d: (d.object_name, d.demo_id))
-    groups = [list(g) for _, g in groupby(ordered, key=lambda d: d.object_name)]
-    if budget.max_objects is not None:
-        groups = groups[: budget.max_objects]
-    chosen = []
-    for group in groups:
-        n = len(group) if budget.max_per_object is None else min(budget.max_per_object, len(group))
-        picks = np.linspace(0, len(group) - 1, n).round().astype(int) if n else []
-        chosen += [group[i] for i in dict.fromkeys(picks)]
-    return chosen
 
 
 def _demo_seed(seed: int, demo_id: str) -> list[int]:
@@ -221,10 +185,56 @@ def object_run(
         scene_config=setup.scene,
         eval_config=setup.eval,
         variant=setup.variant,
-        results_dir=results_dir,
+        record_training=None
+        if results_dir is None
+        else training_recorder(cell, setup, results_dir),
     )
     controller = make_controller(cell.method, setup.methods.get(cell.method, {}), context)
     return ObjectRun(scene, kinematics, controller)
+
+
+def training_recorder(cell: Cell, setup: Setup, results_dir: Path) -> TrainingRecorder:
+    """The callback through which ``cell``'s learned method records its trainings in the store
+    at ``results_dir`` (:func:`publish_training`)."""
+
+    def record(values: Mapping[str, Any], run_dir: Path) -> None:
+        publish_training(ResultsStore(results_dir), run_dir, training_record(cell, setup, values))
+
+    return record
+
+
+def training_record(cell: Cell, setup: Setup, values: Mapping[str, Any]) -> dict[str, Any]:
+    """A training record (:data:`bench.results.schema.TRAINING_COLUMNS`): the run's ``values``
+    (``TrainingSummary.record_values``; its provenance wins) over the cell's embodiment,
+    variant, budget and seed and this code's provenance."""
+    return {
+        "embodiment": cell.embodiment,
+        "variant": setup.variant,
+        "budget": setup.budget.name,
+        "seed": cell.seed,
+        "commit": code_commit(),
+        "fingerprint": code_fingerprint(),
+        "machine": machine(),
+        "created": now_utc(),
+        "schema_version": SCHEMA_VERSION,
+        **values,
+    }
+
+
+def publish_training(store: ResultsStore, run_dir: Path, record: Mapping[str, Any]) -> None:
+    """Writes a run's training record and copies its curves (CSV, PNG) into ``store``.
+
+    Runs are content-addressed (the key is ``run_dir``'s name), so a record already stored
+    under the run's key describes this very training: it is kept (with its own commit and
+    date), not rewritten by a later job that reuses the cached policy.
+    """
+    key = run_dir.name
+    if store.has_training(key):
+        return
+    store.write_training(key, record)
+    curves = store.curves_path(key)
+    shutil.copyfile(run_dir / "curves.csv", curves)
+    shutil.copyfile(run_dir / "curves.png", curves.with_suffix(".png"))
 
 
 def evaluate_demonstration(

@@ -10,9 +10,11 @@ import pytest
 from omegaconf import OmegaConf
 
 from bench.errors import UnknownNameError
-from bench.eval import cells as cells_module
-from bench.eval import job as job_module
-from bench.eval.cells import (
+from bench.eval.rollout import EvalConfig
+from bench.eval.task import build_task, raise_for_scale
+from bench.harness import cells as cells_module
+from bench.harness import job as job_module
+from bench.harness.cells import (
     BudgetConfig,
     Cell,
     Setup,
@@ -20,21 +22,21 @@ from bench.eval.cells import (
     perturbed_pose,
     run_cell,
     select_demonstrations,
+    training_recorder,
 )
-from bench.eval.job import run_job
-from bench.eval.methods import budget_training_options, known_methods, resolve_methods
-from bench.eval.rollout import EvalConfig
-from bench.eval.task import build_task, raise_for_scale
+from bench.harness.job import run_job
+from bench.harness.methods import budget_training_options, known_methods, resolve_methods
 from bench.human.augmentation import AugmentationConfig
 from bench.human.pipeline import prepare_data
 from bench.objects import rest_height
 from bench.paths import CONF_DIR
-from bench.results.store import ResultsStore, cell_key, code_commit
+from bench.policies.training import TrainingSummary
+from bench.provenance import code_commit
+from bench.results.store import ResultsStore, cell_key
 from bench.retargeters import reference
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import make_scene
-
-from . import FAST_DATA, FAST_SCENE, TINY_GEORT
+from tests.eval import FAST_DATA, FAST_SCENE, TINY_GEORT
 
 SMOKE_TRAINING = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "budget" / "smoke.yaml").training)
 SMOKE = BudgetConfig(name="smoke", max_objects=1, max_per_object=1, training=SMOKE_TRAINING)
@@ -269,3 +271,40 @@ def test_a_policy_with_its_own_subset_evaluates_only_that_subset():
     assert len(run_cell(position, setup, "key", progress=False)) == 2
     [row] = run_cell(replace(position, method="vividex_sp"), setup, "key", progress=False)
     assert "outside the budget's subset" not in str(row.get("message", ""))
+
+
+def test_the_training_recorder_stores_a_run_once_with_the_cells_fields(tmp_path):
+    run_dir = tmp_path / "run1"
+    run_dir.mkdir()
+    for name in ("curves.csv", "curves.png"):
+        (run_dir / name).write_text(name)
+
+    def values(commit: str) -> dict:
+        summary = TrainingSummary(
+            train_s=10.0,
+            iterations=2,
+            env_steps=256,
+            converged_iteration=1,
+            unstable_episodes=0,
+            final_sr_grasp=0.5,
+            final_sr_follow=0.0,
+            commit=commit,
+            fingerprint="0123456789abcdef",
+            machine="test",
+            created="2026-12-17T00:00:00+00:00",
+        )
+        return summary.record_values(run_dir.name, "dexh2r")
+
+    cell = Cell(embodiment="allegro_gen3", method="dexh2r", split="test_seen", seed=2)
+    record = training_recorder(cell, replace(SETUP, variant="no_aug"), tmp_path / "results")
+    record(values("trained-here"), run_dir)
+    record(values("reused-later"), run_dir)
+    [stored] = ResultsStore(tmp_path / "results").load_training().to_dict("records")
+    assert stored["commit"] == "trained-here" and stored["run"] == "run1"
+    assert (stored["embodiment"], stored["variant"], stored["budget"], stored["seed"]) == (
+        "allegro_gen3",
+        "no_aug",
+        "smoke",
+        2,
+    )
+    assert (tmp_path / "results" / "training" / "run1.csv").read_text() == "curves.csv"

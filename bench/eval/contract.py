@@ -1,0 +1,89 @@
+"""The method contract: what a method gets to build itself, and a retargeter as a controller.
+
+A method is a registered retargeter (:data:`bench.retargeters.RETARGETERS`, rolled out open
+loop through :class:`OpenLoopRetargeting`) or a registered policy factory
+``f(context: MethodContext, **config) -> Controller`` (:data:`bench.policies.POLICIES`,
+closed loop). Every method is rolled out by :func:`bench.eval.rollout.run_episode` on the same
+tasks. A learned method records a finished training through ``context.record_training``, a
+callback the harness supplies; it never opens the results store itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.eval.rollout import EvalConfig
+from bench.eval.task import Task
+from bench.human.pipeline import DataConfig, PreparedData
+from bench.retargeters import Retargeter
+from bench.retargeters.kinematics import RobotKinematics
+from bench.scenes.table_top import Scene, SceneConfig
+
+TrainingRecorder = Callable[[Mapping[str, Any], Path], None]
+"""``record(values, run_dir)``: stores a finished training. ``values`` are the run's entries
+of its record (``TrainingSummary.record_values``: run, method, time, iterations, steps,
+provenance); the harness adds the cell's (embodiment, variant, budget, seed) and copies the
+run's learning curves from ``run_dir``."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MethodContext:
+    """What a method may use to build itself for one embodiment.
+
+    Attributes:
+        kinematics: FK and Jacobians of the embodiment (on a scene's model).
+        data: The prepared human data without augmented copies (test splits, train originals).
+        data_config: The data config; a method that trains on the augmented train split
+            prepares it with ``prepare_data(embodiment, data_config)``.
+        seed: The cell's seed.
+        budget: The budget settings (``training.<method>``: training sizes).
+        scene_config, eval_config: The cell's scene and evaluation settings (a learned method
+            trains in the same scenes, with the same start noise and success criteria).
+        variant: The cell's variant (``default`` or an ablation).
+        record_training: Where a learned method records each training it used
+            (:data:`TrainingRecorder`); None: not recorded.
+    """
+
+    kinematics: RobotKinematics
+    data: PreparedData
+    data_config: DataConfig
+    seed: int
+    budget: Mapping[str, Any]
+    scene_config: SceneConfig = field(default_factory=SceneConfig)
+    eval_config: EvalConfig = field(default_factory=EvalConfig)
+    variant: str = "default"
+    record_training: TrainingRecorder | None = None
+
+
+class OpenLoopRetargeting:
+    """A retargeter as a controller: retargets the whole demonstration at reset, then replays it.
+
+    No human correction and no feedback: step t gets the targets of frame t; after the
+    demonstration's last frame its targets are held.
+    """
+
+    def __init__(self, retargeter: Retargeter):
+        self.retargeter = retargeter
+        self.name = retargeter.name
+        self._targets = np.zeros((0, 0))
+
+    def reset(self, task: Task, scene: Scene) -> None:
+        self._targets = self.retargeter.retarget(task.demo, scene.home).q
+
+    def act(self, step: int, scene: Scene) -> np.ndarray:
+        return self._targets[min(step, len(self._targets) - 1)]
+
+    @property
+    def failures(self) -> int:
+        return self.retargeter.failures
+
+
+def training_keypoints(data: PreparedData) -> np.ndarray:
+    """(M, 21, 3) every frame of the train split's original (not augmented) demonstrations."""
+    originals = [d.keypoints for d in data.train if "parent_id" not in d.metadata]
+    return np.concatenate(originals) if originals else np.zeros((0, 21, 3))

@@ -1,0 +1,130 @@
+"""Methods as the harness sees them: names, sets of names, and controllers built from them.
+
+A method is a registered retargeter (:data:`bench.retargeters.RETARGETERS`, rolled out open
+loop) or a registered policy (:data:`bench.policies.POLICIES`, closed loop); what either gets
+to build itself is the protocol's contract (:mod:`bench.eval.contract`). Method sets name
+groups for the command line: ``method=kinematic`` runs the four kinematic retargeters.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import is_dataclass
+from importlib.metadata import entry_points, version
+from typing import Any, get_type_hints
+
+from bench.config import ConfigError, dataclass_from_cfg, expand_selection
+from bench.errors import UnknownNameError
+from bench.eval.contract import MethodContext, OpenLoopRetargeting, training_keypoints
+from bench.eval.rollout import Controller
+from bench.policies import POLICIES
+from bench.retargeters import RETARGETERS, make_retargeter
+
+KINEMATIC_METHODS = ("position", "vector", "dexpilot", "geort")
+RL_METHODS = ("vividex_sp", "dexh2r")
+METHOD_SETS: Mapping[str, tuple[str, ...]] = {
+    "kinematic": KINEMATIC_METHODS,
+    "rl": RL_METHODS,
+    "all": KINEMATIC_METHODS + RL_METHODS,
+}
+"""Names that stand for several methods on the command line."""
+
+
+def known_methods() -> list[str]:
+    """Every method name a sweep may use: registered retargeters and policies."""
+    return sorted(set(RETARGETERS.names()) | set(POLICIES.names()))
+
+
+def resolve_methods(selection: str | Sequence[str]) -> tuple[str, ...]:
+    """Method names of ``selection``: a method, a method set, or a list of either; in order.
+
+    Raises:
+        UnknownNameError: a name that is neither a method nor a set (lists both).
+    """
+    known = known_methods()
+    return expand_selection(
+        selection,
+        METHOD_SETS,
+        known,
+        lambda item: UnknownNameError("method", item, [*known, *METHOD_SETS]),
+    )
+
+
+def method_origin(name: str) -> str:
+    """The distribution and version that provides method ``name`` (``bench 0.1.0`` for ours).
+
+    Part of a cell's key, so upgrading a plugin package recomputes its cells.
+    """
+    for group in (RETARGETERS.entry_point_group, POLICIES.entry_point_group):
+        for entry in entry_points(group=group, name=name):
+            if entry.dist is not None and entry.dist.name != "bench":
+                return f"{entry.dist.name} {entry.dist.version}"
+    return f"bench {version('bench')}"
+
+
+def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[str, Any]) -> None:
+    """Builds method ``name``'s option dataclasses from its config, before any cell runs.
+
+    A factory's ``config_class`` (the dataclass of ``methods.<name>``) and a policy's
+    ``training_class`` (that of ``budget.training.<name>``) are built with
+    :func:`~bench.config.dataclass_from_cfg`; a factory without them is checked when it builds.
+
+    Raises:
+        ConfigError: an unknown key or a bad value, naming ``methods.<name>.<key>``.
+    """
+    factory = POLICIES.get(name) if name in POLICIES else RETARGETERS.get(name)
+    options = {k: v for k, v in params.items() if k != "_target_"}
+    node = (budget.get("training") or {}).get(name)
+    config_class = getattr(factory, "config_class", None)
+    if is_dataclass(config_class):
+        dataclass_from_cfg(config_class, options, f"methods.{name}")
+    training_class = getattr(factory, "training_class", None)
+    if is_dataclass(training_class):
+        dataclass_from_cfg(training_class, node, f"budget.training.{name}")
+    elif node is not None and name not in POLICIES:
+        if not getattr(factory, "needs_training_data", False):
+            raise ConfigError(
+                f"budget.training.{name}: method '{name}' learns nothing, so a budget cannot "
+                "size its training. Remove the entry; budgets size the training of: "
+                f"{', '.join(trained_retargeters())}, and the policies."
+            )
+        sizes_class = get_type_hints(config_class)["training"]
+        dataclass_from_cfg(
+            sizes_class, budget_training_options(options, node), f"budget.training.{name}"
+        )
+
+
+def trained_retargeters() -> list[str]:
+    """Registered retargeters that learn from the train split (``needs_training_data``)."""
+    return [
+        n for n in RETARGETERS.names() if getattr(RETARGETERS.get(n), "needs_training_data", False)
+    ]
+
+
+def budget_training_options(
+    options: Mapping[str, Any], sizes: Mapping[str, Any] | None
+) -> dict[str, Any]:
+    """A learned retargeter's ``training`` options with the budget's sizes laid over them.
+
+    ``budget.training.<name>`` (e.g. the ``smoke`` budget's smaller GeoRT map) replaces those
+    fields of ``methods.<name>.training``; None leaves them as they are.
+    """
+    return {**(options.get("training") or {}), **(sizes or {})}
+
+
+def make_controller(name: str, params: Mapping[str, Any], context: MethodContext) -> Controller:
+    """The controller of method ``name`` built with ``params`` (its config without ``_target_``).
+
+    Retargeters that learn from human data (``needs_training_data``) get the train split's
+    keypoints.
+    """
+    options = {k: v for k, v in params.items() if k != "_target_"}
+    if name in POLICIES:
+        return POLICIES.get(name)(context, **options)
+    factory = RETARGETERS.get(name)
+    if getattr(factory, "needs_training_data", False):
+        options["human_keypoints"] = training_keypoints(context.data)
+        sizes = (context.budget.get("training") or {}).get(name)
+        if sizes is not None:
+            options["training"] = budget_training_options(options, sizes)
+    return OpenLoopRetargeting(make_retargeter(name, context.kinematics, **options))
