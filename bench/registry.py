@@ -11,7 +11,9 @@ Entry points are loaded lazily, on the first lookup that needs them.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+import importlib
+import pkgutil
+from collections.abc import Callable, Iterable, Iterator
 from importlib.metadata import entry_points
 from typing import Generic, TypeVar
 
@@ -87,3 +89,10 @@ class Registry(Generic[T]):
 
     def __len__(self) -> int:
         return len(self.names())
+
+
+def import_modules(package: str, path: Iterable[str]) -> None:
+    """Imports every module of ``package`` (its ``__path__``) in name order, so that the
+    modules that register an entry at import time fill their registry."""
+    for module in sorted(pkgutil.iter_modules(path), key=lambda m: m.name):
+        importlib.import_module(f"{package}.{module.name}")

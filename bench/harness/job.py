@@ -28,7 +28,13 @@ from bench.eval.rollout import EvalConfig
 from bench.fingerprint import code_fingerprint
 from bench.harness.cells import SPLIT_SETS, SPLITS, BudgetConfig, Cell, Setup, cell_config, run_cell
 from bench.harness.logger import logger_config
-from bench.harness.methods import METHOD_SETS, check_method_options, known_methods, resolve_methods
+from bench.harness.methods import (
+    METHOD_SETS,
+    check_method_options,
+    known_methods,
+    method_configs,
+    resolve_methods,
+)
 from bench.human.pipeline import DataConfig
 from bench.paths import CONF_DIR, REPO_ROOT
 from bench.provenance import code_commit
@@ -82,7 +88,7 @@ def setup_from_cfg(cfg: DictConfig) -> Setup:
         eval=dataclass_from_cfg(EvalConfig, cfg.eval, "eval"),
         budget=dataclass_from_cfg(BudgetConfig, cfg.budget, "budget"),
         variant=str(cfg.variant),
-        methods=_plain(cfg.get("methods", {})) or {},
+        methods=method_configs(_plain(cfg.get("methods", {})) or {}),
     )
 
 
@@ -171,7 +177,7 @@ def plan_cells(cfg: DictConfig) -> list[Cell]:
             f"split={_plain(cfg.split)!r} selects no split. Valid splits: "
             f"{', '.join([*SPLITS, *SPLIT_SETS])}."
         )
-    methods_cfg = _plain(cfg.get("methods")) or {}
+    methods_cfg = method_configs(_plain(cfg.get("methods")) or {})
     budget_cfg = _plain(cfg.get("budget")) or {}
     for method in dict.fromkeys([*methods, *methods_cfg]):  # configured ones too: no typo waits
         if method not in known_methods():

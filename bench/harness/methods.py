@@ -8,15 +8,19 @@ groups for the command line: ``method=kinematic`` runs the four kinematic retarg
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import is_dataclass
 from importlib.metadata import entry_points, version
 from typing import Any, get_type_hints
 
+from omegaconf import DictConfig, OmegaConf
+
 from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.errors import UnknownNameError
 from bench.eval.contract import MethodContext, OpenLoopRetargeting, training_keypoints
 from bench.eval.rollout import Controller
+from bench.paths import CONF_DIR
 from bench.policies import POLICIES
 from bench.retargeters import RETARGETERS, make_retargeter
 
@@ -28,6 +32,44 @@ METHOD_SETS: Mapping[str, tuple[str, ...]] = {
     "all": KINEMATIC_METHODS + RL_METHODS,
 }
 """Names that stand for several methods on the command line."""
+
+
+METHOD_CONFIG_GROUPS = ("retargeter", "policy")
+"""Config groups of ``conf/`` that hold a method's options, ``<group>/<name>.yaml``."""
+
+
+@functools.cache
+def listed_method_configs() -> frozenset[str]:
+    """Methods whose config ``conf/config.yaml``'s defaults list puts at ``methods.<name>``."""
+    defaults = OmegaConf.load(CONF_DIR / "config.yaml").defaults
+    return frozenset(
+        key.split("@methods.", 1)[1]
+        for entry in defaults
+        if isinstance(entry, DictConfig)
+        for key in entry
+        if key.split("@", 1)[0] in METHOD_CONFIG_GROUPS and "@methods." in key
+    )
+
+
+def method_configs(composed: Mapping[str, Any]) -> dict[str, Any]:
+    """The job's ``methods.<name>`` entries, completed from ``conf/`` for unlisted methods.
+
+    A registered method that the defaults list does not name (a new built-in, say) gets its
+    ``conf/retargeter/<name>.yaml`` or ``conf/policy/<name>.yaml`` with the job's
+    ``+methods.<name>.<key>=`` values merged over it, so adding a method takes its module and
+    its YAML file, not a line in ``conf/config.yaml`` too.
+    """
+    configs = dict(composed)
+    for name in known_methods():
+        if name in listed_method_configs():
+            continue
+        for group in METHOD_CONFIG_GROUPS:
+            path = CONF_DIR / group / f"{name}.yaml"
+            if path.is_file():
+                merged = OmegaConf.merge(OmegaConf.load(path), configs.get(name) or {})
+                configs[name] = OmegaConf.to_container(merged, resolve=True)
+                break
+    return configs
 
 
 def known_methods() -> list[str]:

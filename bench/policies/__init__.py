@@ -1,5 +1,8 @@
 """Learned closed-loop policies (the RL methods): one registry, one module per method.
 
+Every module of this package is imported with it, and a method's module registers its
+factory, so a new policy is one new module (plus its ``conf/policy/<name>.yaml``).
+
 A policy factory ``f(context: bench.eval.contract.MethodContext, **config) -> Controller``
 is registered under the method's name, by our modules or by third-party packages in the
 ``bench.policies`` entry-point group; the evaluation harness rolls the returned controller
@@ -14,12 +17,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from bench.registry import Registry
+from bench.registry import Registry, import_modules
 
 PolicyFactory = Callable[..., Any]
 POLICIES: Registry[PolicyFactory] = Registry("policy", "bench.policies")
 
 __all__ = ["POLICIES", "PolicyFactory"]
 
-from bench.policies import dexh2r as _dexh2r  # noqa: E402,F401
-from bench.policies import vividex_sp as _vividex_sp  # noqa: E402,F401
+import_modules(__name__, __path__)  # each method's module registers it: a new one is picked up

@@ -1,7 +1,10 @@
 """Kinematic retargeters: one registry, one module per method, plugins by entry point.
 
-A third-party package registers a retargeter factory ``f(kinematics, **config) -> Retargeter``
-in the ``bench.retargeters`` entry-point group; ``make_retargeter`` finds it by name.
+A module of this package registers its retargeter when imported (``RETARGETERS.register``),
+and every module here is imported with the package, so a new method is one new module (plus
+its ``conf/retargeter/<name>.yaml``). A third-party package registers a retargeter factory
+``f(kinematics, **config) -> Retargeter`` in the ``bench.retargeters`` entry-point group;
+``make_retargeter`` finds it by name.
 """
 
 from __future__ import annotations
@@ -10,7 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from bench.errors import PluginError
-from bench.registry import Registry
+from bench.registry import Registry, import_modules
 from bench.retargeters.base import Retargeter, RetargeterConfig, RetargetingFailure, RetargetResult
 from bench.retargeters.kinematics import RobotKinematics
 
@@ -46,7 +49,4 @@ __all__ = [
     "make_retargeter",
 ]
 
-from bench.retargeters import dexpilot as _dexpilot  # noqa: E402,F401
-from bench.retargeters import geort as _geort  # noqa: E402,F401
-from bench.retargeters import position as _position  # noqa: E402,F401
-from bench.retargeters import vector as _vector  # noqa: E402,F401
+import_modules(__name__, __path__)  # each method's module registers it: a new one is picked up

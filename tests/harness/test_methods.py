@@ -1,0 +1,68 @@
+"""Adding a method: one module in its package plus its YAML file, nothing else touched."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+
+from bench.harness.methods import listed_method_configs, method_configs
+from bench.paths import REPO_ROOT
+from bench.results.store import ResultsStore
+from tests.harness.test_cli import bench_command
+
+NEW_RETARGETER = '''"""Position retargeting with a fixed iteration count (a test's new built-in method)."""
+
+from bench.retargeters import RETARGETERS
+from bench.retargeters.position import PositionRetargeter
+
+
+class FewIterationPosition(PositionRetargeter):
+    name = "few_iteration_position"
+
+
+RETARGETERS.register("few_iteration_position", FewIterationPosition)
+'''
+
+
+def test_a_new_built_in_retargeter_is_one_module_and_its_yaml(tmp_path):
+    copy = tmp_path / "checkout"
+    for folder in ("bench", "conf"):
+        shutil.copytree(REPO_ROOT / folder, copy / folder, ignore=shutil.ignore_patterns("__py*"))
+    (copy / "bench" / "retargeters" / "few_iteration_position.py").write_text(NEW_RETARGETER)
+    position_yaml = (copy / "conf" / "retargeter" / "position.yaml").read_text()
+    (copy / "conf" / "retargeter" / "few_iteration_position.yaml").write_text(
+        position_yaml.replace(
+            "PositionRetargeter", "few_iteration_position.FewIterationPosition"
+        ).replace("iterations: 3 ", "iterations: 2 ")
+    )
+    env = dict(os.environ, PYTHONPATH=str(copy))
+
+    def bench(*overrides: str) -> subprocess.CompletedProcess:
+        command = bench_command(tmp_path, "method=few_iteration_position", *overrides)
+        return subprocess.run(command, cwd=copy, env=env, capture_output=True, text=True)
+
+    ran = bench("split=test_unseen")
+    assert ran.returncode == 0, ran.stderr
+    assert "leap_ur5e   few_iteration_position  test_unseen" in ran.stdout
+    assert "cells: 1 computed, 0 reused from the store, 0 failed" in ran.stdout
+    store = ResultsStore(tmp_path / "results")
+    [key] = [path.stem for path in store.cells_dir.glob("*.parquet")]
+    assert store.cell_config(key)["method_config"]["iterations"] == 2  # from its YAML
+    # its YAML is its config: a bad value there or on the command line is named
+    bad = bench("+methods.few_iteration_position.iterations=0")
+    assert bad.returncode == 2
+    assert "methods.few_iteration_position" in bad.stderr.strip().splitlines()[-1]
+
+
+def test_listed_methods_keep_the_job_config_and_unlisted_ones_get_their_yaml():
+    assert listed_method_configs() == {
+        "position",
+        "vector",
+        "dexpilot",
+        "geort",
+        "dexh2r",
+        "vividex_sp",
+    }
+    composed = {"position": {"iterations": 3}}
+    assert method_configs(composed) == composed  # no YAML merged under a listed method
