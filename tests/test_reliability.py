@@ -88,6 +88,10 @@ BATTERY = [
     ("+methods.dexh2r.zzz=1", "Unknown methods.dexh2r config key(s) zzz. Valid methods.dexh2r"),
     ("budget.training.dexh2r.total_steps=-5", "budget.training.dexh2r.total_steps=-5 is not valid"),
     ("+budget.training.dexh2r.zzz=1", "Unknown budget.training.dexh2r config key(s) zzz."),
+    (
+        "budget.training.dexh2r.action_init=ones",
+        "budget.training.dexh2r.action_init='ones' is not valid: expected one of orthogonal, zero.",
+    ),
     ("+budget.training.vividex_sp.gamma=2", "budget.training.vividex_sp.gamma=2 is not valid: e"),
     (
         "+budget.training.vector.epochs=3",

@@ -95,6 +95,7 @@ class TrainingPhysics:
 
 DEFAULTS_LEFT_OUT: dict[str, Any] = {
     "collection": "lockstep",
+    "action_init": "orthogonal",
     "physics": asdict(TrainingPhysics()),
 }
 """Settings added after runs were stored, left out of the keys at the value those runs used,
@@ -139,10 +140,16 @@ class PPOConfig:
         n_epochs: Passes over each batch.
         learning_rate, gamma, gae_lambda, clip_range, ent_coef: PPO's.
         log_std_init: Initial log std of the Gaussian policy: small, so that the residual
-            starts near zero (with SB3's 0.01-gain action head, its mean does too). DexH2R's
+            starts near zero (its mean starts at 0 with ``action_init="zero"``). DexH2R's
             residual accumulates, so its noise is a random walk on the joint targets;
             ``benchmarks/exploration_noise.py`` measures what each value leaves of the
             primitive's success (−3 keeps half of it on LEAP, −2 a fifth).
+        action_init: The actor's output layer at the start: ``orthogonal`` (SB3's, gain 0.01:
+            small outputs of either sign) or ``zero`` (weights and bias 0: the first policy's
+            mean action is exactly 0, so a residual policy starts as its primitive). A
+            residual that accumulates turns the small orthogonal outputs into a drift of the
+            joint targets: on LEAP test_seen (seed 0, 35 episodes) an untrained DexH2R policy
+            grasped 14.3 %, a zero residual 28.6 %, Position's own value.
         net_arch: Hidden sizes of the actor and critic MLPs after the encoders.
         checkpoint_every: Iterations between checkpoints.
         torch_threads: Threads torch uses for the gradient steps.
@@ -163,6 +170,7 @@ class PPOConfig:
     clip_range: float = 0.2
     ent_coef: float = 0.0
     log_std_init: float = -3.0
+    action_init: Literal["orthogonal", "zero"] = "orthogonal"
     net_arch: tuple[int, ...] = (256, 128)
     checkpoint_every: int = 10
     torch_threads: int = 2
@@ -196,6 +204,12 @@ class PPOConfig:
         require(0 <= self.gae_lambda <= 1, "gae_lambda", self.gae_lambda, "a value in [0, 1]")
         require(self.clip_range > 0, "clip_range", self.clip_range, "a range > 0")
         require(self.ent_coef >= 0, "ent_coef", self.ent_coef, "a weight >= 0")
+        require(
+            self.action_init in ("orthogonal", "zero"),
+            "action_init",
+            self.action_init,
+            "one of orthogonal, zero",
+        )
         require(
             len(self.net_arch) > 0 and min(self.net_arch) >= 1,
             "net_arch",
@@ -426,8 +440,9 @@ def normalized_env(venv: VecEnv, config: PPOConfig) -> VecNormalize:
 def new_model(
     env: VecNormalize, config: PPOConfig, *, seed: int, policy_kwargs: Mapping[str, Any]
 ) -> PPO:
-    """A fresh PPO model of ``config`` (its :attr:`~PPOConfig.collection`'s class) on ``env``."""
-    return ALGORITHMS[config.collection](
+    """A fresh PPO model of ``config`` (its :attr:`~PPOConfig.collection`'s class) on ``env``,
+    its actor's output layer set to :attr:`~PPOConfig.action_init`."""
+    model = ALGORITHMS[config.collection](
         "MultiInputPolicy",
         env,
         learning_rate=config.learning_rate,
@@ -447,6 +462,11 @@ def new_model(
         device="cpu",
         verbose=0,
     )
+    if config.action_init == "zero":
+        with torch.no_grad():
+            model.policy.action_net.weight.zero_()
+            model.policy.action_net.bias.zero_()
+    return model
 
 
 def train_ppo(

@@ -30,6 +30,10 @@ training:
     # joint targets; benchmarks/exploration_noise.py (LEAP, 40 episodes) measured SR_follow
     # 25 % without noise, 12.5 % at -3 and 5 % at -2 (the value of the first cpu run)
     log_std_init: -3.0
+    # the actor's output layer starts at 0, so the untrained policy is the Position primitive
+    # exactly (SB3's small orthogonal start drifted the accumulated residual: LEAP test_seen,
+    # seed 0, an untrained policy grasped 14.3 % against the primitive's 28.6 %)
+    action_init: zero
     checkpoint_every: 10
     max_train_demos: null
     # The training envs' physics (evaluation keeps conf/scene's 2 ms, dense Jacobian):

@@ -14,6 +14,7 @@ training:
     n_epochs: 5
     learning_rate: 1.0e-5
     log_std_init: -3.0     # as budget cpu (benchmarks/exploration_noise.py)
+    action_init: zero      # as budget cpu: the untrained policy is the primitive
     checkpoint_every: 50
     max_train_demos: null
   # ViViDex-SP at ViViDex's PPO settings (agent/ppo.yaml: 32 envs x 128 steps, batch 256,

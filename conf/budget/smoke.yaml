@@ -19,6 +19,7 @@ training:
     n_epochs: 1
     checkpoint_every: 1
     max_train_demos: 4
+    action_init: zero
     physics:  # the cpu budget's training physics (evaluation keeps conf/scene's)
       timestep: 0.004
       jacobian: sparse

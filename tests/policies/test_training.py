@@ -32,6 +32,7 @@ from bench.policies.training import (
     converged_iteration,
     is_finished,
     load_summary,
+    new_model,
     result_settings,
     training_scene,
 )
@@ -224,6 +225,24 @@ def test_a_bad_training_physics_names_the_key_and_the_valid_values(physics, mess
     with pytest.raises(ConfigError, match=message):
         config = dataclass_from_cfg(DexH2RTraining, {"physics": physics}, "budget")
         training_scene(config, FAST_SCENE, "dexh2r")
+
+
+def test_a_zero_action_init_starts_at_a_zero_mean_and_stays_out_of_old_keys():
+    env = VecNormalize(DummyVecEnv([partial(TinyEnv, 0)]), norm_obs_keys=["x"])
+    zero = new_model(env, replace(TINY, action_init="zero"), seed=0, policy_kwargs={})
+    orthogonal = new_model(env, TINY, seed=0, policy_kwargs={})
+    observation = {k: v[None] for k, v in TinyEnv(0).observation_space.sample().items()}
+    mean, _ = zero.policy.predict(observation, deterministic=True)
+    assert np.array_equal(mean, np.zeros_like(mean))
+    assert np.abs(orthogonal.policy.predict(observation, deterministic=True)[0]).max() > 0
+    # the mean is zero, not the features: the actor still learns from the first gradient
+    assert zero.policy.mlp_extractor.policy_net[0].weight.abs().sum() > 0
+    assert "action_init" not in result_settings(asdict(TINY))
+    assert result_settings(asdict(replace(TINY, action_init="zero")))["action_init"] == "zero"
+    with pytest.raises(
+        ConfigError, match=r"action_init='ones' is not valid: expected one of orthogonal, zero\."
+    ):
+        replace(TINY, action_init="ones")
 
 
 def test_an_unknown_worker_kind_names_the_valid_ones(tmp_path):
