@@ -15,8 +15,10 @@ import numpy as np
 
 from bench.config import require
 from bench.human.demonstration import Demonstration
+from bench.human.splits import TEST_SPLITS
 
-SPLITS = ("test_seen", "test_unseen")
+SPLITS = TEST_SPLITS
+"""The splits a cell may evaluate (:data:`bench.human.splits.TEST_SPLITS`)."""
 SPLIT_SETS: Mapping[str, tuple[str, ...]] = {"test": SPLITS}
 """``split=test`` stands for both test splits."""
 

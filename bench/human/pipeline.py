@@ -34,7 +34,7 @@ from bench.human.augmentation import (
 from bench.human.demonstration import Demonstration, load_demonstrations, save_demonstrations
 from bench.human.dexycb import load_dexycb
 from bench.human.filtering import FilterConfig, filter_demonstrations
-from bench.human.splits import SplitConfig, split_demonstrations
+from bench.human.splits import SPLIT_NAMES, TEST_SPLITS, SplitConfig, split_demonstrations
 from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_generate
 from bench.objects import OBJECT_SETS
 from bench.paths import cache_dir, file_lock
@@ -94,7 +94,7 @@ class PreparedData:
 
     def split(self, name: str) -> tuple[Demonstration, ...]:
         """The split called ``name`` (train, test_seen, test_unseen)."""
-        splits = {"train": self.train, "test_seen": self.test_seen, "test_unseen": self.test_unseen}
+        splits = {name: getattr(self, name) for name in SPLIT_NAMES}
         if name not in splits:
             raise KeyError(f"Unknown split '{name}'. Valid splits: {', '.join(splits)}.")
         return splits[name]
@@ -192,7 +192,7 @@ def _save_prepared(folder: Path, prepared: PreparedData) -> None:
         if "parent_id" in d.metadata
     ]
     save_demonstrations(originals, folder / "train.npz")
-    for name in ("test_seen", "test_unseen"):
+    for name in TEST_SPLITS:
         save_demonstrations(list(prepared.split(name)), folder / f"{name}.npz")
     aug = prepared.augmentation
     manifest = {
@@ -217,10 +217,7 @@ def _load_prepared(folder: Path, embodiment: str) -> PreparedData | None:
         return None
     try:
         manifest = json.loads((folder / "manifest.json").read_text())
-        splits = {
-            name: tuple(load_demonstrations(folder / f"{name}.npz"))
-            for name in ("train", "test_seen", "test_unseen")
-        }
+        splits = {name: tuple(load_demonstrations(folder / f"{name}.npz")) for name in SPLIT_NAMES}
         parents = {d.demo_id: d for d in splits["train"]}
         copies = tuple(
             rigid_transform(

@@ -22,6 +22,11 @@ from bench.config import require
 from bench.human.demonstration import Demonstration
 from bench.objects import UNSEEN_OBJECTS, object_spec
 
+TEST_SPLITS = ("test_seen", "test_unseen")
+"""The test splits, held-out demonstrations of the seen objects and those of the unseen ones."""
+SPLIT_NAMES = ("train", *TEST_SPLITS)
+"""Every split, the one place their names are spelled (the harness and the tables use these)."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class SplitConfig:
@@ -58,7 +63,7 @@ class Splits:
     test_unseen: tuple[Demonstration, ...]
 
     def _named(self) -> dict[str, tuple[Demonstration, ...]]:
-        return {"train": self.train, "test_seen": self.test_seen, "test_unseen": self.test_unseen}
+        return {name: getattr(self, name) for name in SPLIT_NAMES}
 
     def summary(self) -> dict[str, dict[str, object]]:
         """Per split ``{"count": n, "objects": {object: n}}``, objects sorted by name."""

@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from bench.errors import BenchError
+from bench.human.splits import TEST_SPLITS
 from bench.results.stats import METRICS, RATE_METRICS, Estimate, summarize
 
 METHODS: Final = {
@@ -51,7 +52,7 @@ EMBODIMENTS: Final = {
 }
 """Known embodiment name → display name, in table order."""
 
-SPLITS: Final = {"test_seen": "Seen objects", "test_unseen": "Unseen objects"}
+SPLITS: Final = dict(zip(TEST_SPLITS, ("Seen objects", "Unseen objects"), strict=True))
 """Known test split → display name, in table order."""
 
 BUDGETS: Final = ("paper", "cpu", "smoke")
