@@ -38,10 +38,11 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.eval.contract import MethodContext  # noqa: E402
+from bench.eval.method_names import KINEMATIC_METHODS  # noqa: E402
 from bench.eval.rollout import perturbed_pose, run_episode  # noqa: E402
 from bench.eval.task import build_task  # noqa: E402
 from bench.harness.cells import BudgetConfig, Setup, select_demonstrations  # noqa: E402
-from bench.harness.methods import KINEMATIC_METHODS, make_controller  # noqa: E402
+from bench.harness.methods import make_controller  # noqa: E402
 from bench.human.pipeline import prepare_data  # noqa: E402
 from bench.paths import REPO_ROOT  # noqa: E402
 from bench.retargeters.kinematics import RobotKinematics  # noqa: E402

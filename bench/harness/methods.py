@@ -19,13 +19,12 @@ from omegaconf import DictConfig, OmegaConf
 from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.errors import UnknownNameError
 from bench.eval.contract import MethodContext, OpenLoopRetargeting, training_keypoints
+from bench.eval.method_names import KINEMATIC_METHODS, RL_METHODS
 from bench.eval.rollout import Controller
 from bench.paths import CONF_DIR
 from bench.policies import POLICIES
 from bench.retargeters import RETARGETERS, make_retargeter
 
-KINEMATIC_METHODS = ("position", "vector", "dexpilot", "geort")
-RL_METHODS = ("vividex_sp", "dexh2r")
 METHOD_SETS: Mapping[str, tuple[str, ...]] = {
     "kinematic": KINEMATIC_METHODS,
     "rl": RL_METHODS,

@@ -32,17 +32,11 @@ import numpy as np
 import pandas as pd
 
 from bench.errors import BenchError
+from bench.eval.method_names import DISPLAY_NAMES
 from bench.human.splits import TEST_SPLITS
 from bench.results.stats import METRICS, RATE_METRICS, Estimate, summarize
 
-METHODS: Final = {
-    "position": "Position",
-    "vector": "Vector",
-    "dexpilot": "DexPilot",
-    "geort": "GeoRT",
-    "vividex_sp": "ViViDex-SP",
-    "dexh2r": "DexH2R",
-}
+METHODS: Final = DISPLAY_NAMES
 """Known method name → display name, in table order (unknown methods follow, sorted)."""
 
 EMBODIMENTS: Final = {
