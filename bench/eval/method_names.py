@@ -2,7 +2,7 @@
 
 The one place these names are spelled: the method sets of the command line
 (:data:`bench.harness.methods.METHOD_SETS`) and the tables' rows (:mod:`bench.results.tables`)
-read them from here. A module with no imports, so the tables stay light.
+read them from here. It imports nothing of bench, so the tables stay light.
 """
 
 from __future__ import annotations

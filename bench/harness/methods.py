@@ -129,7 +129,12 @@ def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[s
                 "size its training. Remove the entry; budgets size the training of: "
                 f"{', '.join(trained_retargeters())}, and the policies."
             )
-        sizes_class = get_type_hints(config_class)["training"]
+        sizes_class = get_type_hints(config_class).get("training") if config_class else None
+        if not is_dataclass(sizes_class):
+            raise ConfigError(
+                f"budget.training.{name}: method '{name}' has no 'training' options (a "
+                "dataclass field of its config_class) for a budget to size. Remove the entry."
+            )
         dataclass_from_cfg(
             sizes_class, budget_training_options(options, node), f"budget.training.{name}"
         )
