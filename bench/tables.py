@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.errors import BenchError
+from bench.errors import BenchError, DataFormatError
 from bench.fingerprint import code_fingerprint
 from bench.paths import REPO_ROOT
 from bench.results.figures import (
@@ -31,6 +31,7 @@ from bench.results.figures import (
 from bench.results.report import load_reported, side_by_side, studies_side_by_side
 from bench.results.store import ResultsStore, load_curves, load_results, load_training
 from bench.results.tables import (
+    SWITCHING_COLUMN,
     TableDataError,
     table_ablation,
     table_objects,
@@ -63,14 +64,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(arguments)
     command = shlex.join(["python", "-m", "bench.tables", *arguments])
+    store = ResultsStore(args.results)
     try:
-        episodes = load_results(args.results)
+        episodes = with_switching_steps(load_results(args.results), store)
         training = load_training(args.results)
         curves = load_curves(args.results, training["run"])
     except BenchError as exc:
         print(f"error: cannot read the results store {args.results}: {exc}", file=sys.stderr)
         return 1
-    episodes = with_currency(episodes, ResultsStore(args.results))
+    episodes = with_currency(episodes, store)
     if episodes.empty:
         print(
             f"error: no episode rows in {args.results}; fill it with "
@@ -127,6 +129,27 @@ def with_currency(episodes: pd.DataFrame, store: ResultsStore) -> pd.DataFrame:
             f"verified at this code ({fingerprint}); their rows are marked †"
         )
     return episodes.assign(current=episodes["cell"].map(current).astype(bool))
+
+
+def with_switching_steps(episodes: pd.DataFrame, store: ResultsStore) -> pd.DataFrame:
+    """``episodes`` with the ``switching_step`` column the switching-step study reads
+    (:data:`~bench.results.tables.SWITCHING_COLUMN`): each DexH2R cell's
+    ``methods.dexh2r.switching_step`` from its stored config, −1 for other methods' rows.
+
+    Raises:
+        DataFormatError: a DexH2R cell's stored config has no switching step (names the file).
+    """
+    steps = {}
+    for key in episodes.loc[episodes["method"] == "dexh2r", "cell"].unique():
+        step = (store.cell_config(key).get("method_config") or {}).get("switching_step")
+        if step is None:
+            raise DataFormatError(
+                f"{store.cell_path(key)}: the cell's stored config has no "
+                "method_config.switching_step"
+            )
+        steps[key] = int(step)
+    column = episodes["cell"].map(steps).fillna(-1).astype("int64")
+    return episodes.assign(**{SWITCHING_COLUMN: column})
 
 
 def _produce(path: Path, make: Callable[[Path], object]) -> bool:

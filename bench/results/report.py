@@ -26,6 +26,7 @@ from bench.results.tables import (
     SPLITS,
     STALE_NOTE,
     TableDataError,
+    configured_switching_step,
     display_name,
     ordered,
     seed_list,
@@ -33,7 +34,6 @@ from bench.results.tables import (
     select_default,
     select_switching,
     stale_mark,
-    switch_step,
     where,
 )
 
@@ -148,7 +148,7 @@ def studies_side_by_side(
         paper_values = {(r.variant, r.metric): float(r.value) for r in paper.itertuples()}
         ours = {variant: summarize(group) for variant, group in rows.groupby("variant")}
         variants = set(ours) | {variant for variant, _ in paper_values}
-        labels = _study_labels(table, variants)
+        labels = _study_labels(table, variants, rows)
         hand, on = display_name(embodiment, EMBODIMENTS), display_name(split, SPLITS)
         if len(rows):
             scope = f"budget {rows['budget'].iloc[0]}, {seed_list(rows['seed'].unique())}"
@@ -170,15 +170,17 @@ def studies_side_by_side(
     return "\n".join(lines) + "\n"
 
 
-def _study_labels(table: str, variants: set[str]) -> dict[str, str]:
+def _study_labels(table: str, variants: set[str], rows: pd.DataFrame) -> dict[str, str]:
     """Variant → row label of a study, in the paper's row order: ablations as in
-    table_ablation (unknown ones last, by name), switching steps ascending."""
+    table_ablation (unknown ones last, by name), switching steps ascending (the step a variant's
+    ``rows`` ran with, else the one its config gives, :func:`configured_switching_step`)."""
     if table == "table_ablation":
         return {v: ABLATION_LABELS.get(v, v) for v in ordered(variants, ABLATION_LABELS)}
-    by_step = sorted(variants, key=switch_step)
+    ran = dict(zip(rows["variant"], rows["step"], strict=True)) if len(rows) else {}
+    steps = {v: int(ran[v]) if v in ran else configured_switching_step(v) for v in variants}
     return {
-        v: f"step {switch_step(v)}" + (" (default)" if v == DEFAULT_VARIANT else "")
-        for v in by_step
+        v: f"step {steps[v]}" + (" (default)" if v == DEFAULT_VARIANT else "")
+        for v in sorted(variants, key=steps.__getitem__)
     }
 
 

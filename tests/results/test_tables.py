@@ -35,6 +35,7 @@ from bench.results.store import ResultsStore
 from bench.results.tables import (
     METHODS,
     TableDataError,
+    configured_switching_step,
     display_name,
     latex_escape,
     table_ablation,
@@ -119,8 +120,18 @@ UNSEEN = r"\multirow{3}{*}{\makecell{Unseen\\objects}}"
 PM = r"{\scriptsize $\pm$"
 
 
+STEPS = {"default": 15, "switch_5": 5, "switch_25": 25}
+"""The switching step each DexH2R variant's cells ran with, as their stored configs say."""
+
+
 def frame(rows: list[dict]) -> pd.DataFrame:
-    return pd.DataFrame(rows, columns=list(COLUMNS)).astype(COLUMNS)
+    """Episode rows as ``python -m bench.tables`` reads them, with the switching-step column."""
+    episodes = pd.DataFrame(rows, columns=list(COLUMNS)).astype(COLUMNS)
+    steps = [
+        STEPS.get(variant, 15) if method == "dexh2r" else -1
+        for method, variant in zip(episodes["method"], episodes["variant"], strict=True)
+    ]
+    return episodes.assign(switching_step=pd.Series(steps, index=episodes.index, dtype="int64"))
 
 
 def training(*records: tuple[str, str, int, float, int]) -> pd.DataFrame:
@@ -537,6 +548,48 @@ def test_switching_rows_are_the_steps_in_order(df):
     ]
 
 
+def test_switching_steps_are_the_ones_the_cells_ran_with(df):
+    # a switch_5 cell that ran with another step shows that step, not its variant's name
+    moved = df.assign(switching_step=df["switching_step"].mask(df["variant"] == "switch_5", 7))
+    assert [row[0] for row in body_rows(table_switching(moved))] == ["7", "15", "25"]
+    report = studies_side_by_side(
+        moved, load_reported(REPO_ROOT / "paper_tables" / "paper_reported.csv")
+    )
+    assert "| step 7 | SR_grasp | 50.0% |" in report
+    # a variant of the paper that has no rows gets the step its config file gives
+    assert "| step 10 | SR_grasp | not run |" in report
+    with pytest.raises(TableDataError) as error:
+        table_switching(df.drop(columns="switching_step"))
+    assert str(error.value) == (
+        "table_switching: the rows have no switching_step column; read them with "
+        "bench.tables.with_switching_steps, which takes it from each cell's stored config"
+    )
+
+
+def test_configured_switching_steps_come_from_the_variant_files():
+    assert [configured_switching_step(v) for v in ("switch_5", "switch_25", "default")] == [
+        5,
+        25,
+        15,
+    ]
+    assert configured_switching_step("no_aug") == 15  # a variant that leaves the step as it is
+
+
+def test_cli_names_a_dexh2r_cell_without_a_stored_switching_step(tmp_path, capsys):
+    results = tmp_path / "results"
+    write_store(results, EPISODES)
+    key = "leap_ur5e-dexh2r-test_seen-switch_5-cpu-0"
+    rows = pd.DataFrame(EPISODES)
+    ResultsStore(results).write_cell(
+        key, rows[rows["cell"] == key].to_dict("records"), {"cell": key}
+    )
+    assert main(["--results", str(results), "--out", str(tmp_path / "out")]) == 1
+    assert capsys.readouterr().err == (
+        f"error: cannot read the results store {results}: {results}/cells/{key}.parquet: "
+        "the cell's stored config has no method_config.switching_step\n"
+    )
+
+
 def test_switching_without_switch_rows_raises(df):
     for call in (table_switching, lambda d: plot_switching(d, "/nonexistent/x.png")):
         with pytest.raises(TableDataError) as error:
@@ -807,7 +860,11 @@ def test_store_reads_learning_curves_and_names_a_bad_file(tmp_path):
 def write_store(root, rows) -> None:
     store = ResultsStore(root)
     for cell, group in pd.DataFrame(rows).groupby("cell"):
-        store.write_cell(str(cell), group.to_dict("records"), {"cell": cell})
+        config = {
+            "cell": cell,
+            "method_config": {"switching_step": STEPS.get(group["variant"].iloc[0], 15)},
+        }
+        store.write_cell(str(cell), group.to_dict("records"), config)
 
 
 def test_cli_writes_tables_report_and_figures(tmp_path, capsys):
@@ -870,7 +927,8 @@ def test_cli_marks_rows_of_cells_from_other_code_until_verified(tmp_path, capsys
     rows = pd.DataFrame(EPISODES)
     default = rows[(rows["variant"] == "default") & (rows["method"] == "dexh2r")]
     key = str(default["cell"].iloc[0])
-    store.write_cell(key, rows[rows["cell"] == key].to_dict("records"), {"cell": key}, "0" * 16)
+    config = {"cell": key, "method_config": {"switching_step": 15}}
+    store.write_cell(key, rows[rows["cell"] == key].to_dict("records"), config, "0" * 16)
     assert main(["--results", str(results), "--out", str(out)]) == 0
     printed = capsys.readouterr().out.splitlines()
     assert printed[0].startswith(
