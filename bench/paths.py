@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import fcntl
+import hashlib
+import json
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -22,6 +25,22 @@ def cache_dir() -> Path:
     root = Path(os.environ.get("BENCH_CACHE_DIR", Path.home() / ".cache" / "bench"))
     root.mkdir(parents=True, exist_ok=True)
     return root
+
+
+def content_key(payload: Any, *chunks: bytes, digits: int = 16) -> str:
+    """The address of what ``payload`` (and ``chunks``) determine: its first ``digits`` hex digits of
+
+        sha256(json(payload) ‖ chunk₁ ‖ chunk₂ ‖ …),
+
+    json with sorted keys and ``str(·)`` for what JSON cannot write. Every cache (data sets,
+    prepared and augmented data, collision meshes, GeoRT maps, policies) and the results
+    store's cell keys are addressed this way, so equal inputs find the same entry and any
+    change of them a new one.
+    """
+    digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode())
+    for chunk in chunks:
+        digest.update(chunk)
+    return digest.hexdigest()[:digits]
 
 
 @contextmanager

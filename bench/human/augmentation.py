@@ -49,7 +49,7 @@ from bench.errors import DataFormatError
 from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration, load_demonstration, save_demonstration
 from bench.human.hand_frames import palm_center, wrist_frame
-from bench.paths import cache_dir
+from bench.paths import cache_dir, content_key
 from bench.scenes.table_top import Scene, SceneConfig, make_scene
 
 log = logging.getLogger(__name__)
@@ -523,19 +523,24 @@ def _cache_key(
     demos: Sequence[Demonstration], spec: EmbodimentSpec, config: AugmentationConfig
 ) -> str:
     """16 hex digits of the SHA-256 of the version, config, spec, ids and demo contents."""
-    digest = hashlib.sha256()
     header = {
         "version": CACHE_VERSION,
         "config": asdict(config),
         "spec": repr(spec),
         "demo_ids": [d.demo_id for d in demos],
     }
-    digest.update(json.dumps(header, sort_keys=True).encode())
-    for d in demos:
-        for array in (d.keypoints, d.object_pos, d.object_quat):
-            digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
-        digest.update(f"{d.fps}:{d.contact_frame}:{d.lift_frame}:{d.hand_side}".encode())
-    return digest.hexdigest()[:16]
+    chunks = [
+        chunk
+        for d in demos
+        for chunk in (
+            *(
+                np.ascontiguousarray(array, dtype=np.float64).tobytes()
+                for array in (d.keypoints, d.object_pos, d.object_quat)
+            ),
+            f"{d.fps}:{d.contact_frame}:{d.lift_frame}:{d.hand_side}".encode(),
+        )
+    ]
+    return content_key(header, *chunks)
 
 
 def _load_cache(directory: Path) -> AugmentationResult | None:

@@ -10,7 +10,6 @@ augmented set), so a second call costs the loading only.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
@@ -37,7 +36,7 @@ from bench.human.filtering import FilterConfig, filter_demonstrations
 from bench.human.splits import SPLIT_NAMES, TEST_SPLITS, SplitConfig, split_demonstrations
 from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_generate
 from bench.objects import OBJECT_SETS
-from bench.paths import cache_dir, file_lock
+from bench.paths import cache_dir, content_key, file_lock
 
 PIPELINE_VERSION = 2
 """Bumped whenever a stage changes what it produces (invalidates prepared-data caches)."""
@@ -157,7 +156,7 @@ def load_source(
 
 
 def _prepared_dir(embodiment: str, config: DataConfig, objects: str) -> Path:
-    key = json.dumps(
+    key = content_key(
         {
             "pipeline": PIPELINE_VERSION,
             "generator": GENERATOR_VERSION,
@@ -165,17 +164,9 @@ def _prepared_dir(embodiment: str, config: DataConfig, objects: str) -> Path:
             "embodiment": repr(EMBODIMENTS.get(embodiment)),
             "objects": list(OBJECT_SETS.get(objects)),
             "config": asdict(config),
-        },
-        sort_keys=True,
-        default=str,
+        }
     )
-    return (
-        cache_dir()
-        / "human"
-        / "prepared"
-        / embodiment
-        / hashlib.sha256(key.encode()).hexdigest()[:16]
-    )
+    return cache_dir() / "human" / "prepared" / embodiment / key
 
 
 def _save_prepared(folder: Path, prepared: PreparedData) -> None:

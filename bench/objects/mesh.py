@@ -8,8 +8,6 @@ under ``<cache>/objects`` as ``.npz``.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import os
 import time
@@ -23,7 +21,7 @@ import trimesh
 
 from bench.errors import DataFormatError, MissingAssetError
 from bench.objects.catalog import object_spec
-from bench.paths import cache_dir, file_lock
+from bench.paths import cache_dir, content_key, file_lock
 
 log = logging.getLogger(__name__)
 
@@ -80,8 +78,7 @@ def load_mesh(name: str) -> trimesh.Trimesh:
 
 
 def _cache_file(name: str, method: CollisionMethod, config: DecompositionConfig) -> Path:
-    key = json.dumps({"name": name, "method": method, **asdict(config)}, sort_keys=True)
-    digest = hashlib.sha256(key.encode()).hexdigest()[:12]
+    digest = content_key({"name": name, "method": method, **asdict(config)}, digits=12)
     return cache_dir() / "objects" / f"{name}-{method}-{digest}.npz"
 
 

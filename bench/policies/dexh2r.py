@@ -10,7 +10,6 @@ results store (``training/<run>.json``, ``.csv``, ``.png``) for table_time and t
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 from collections import Counter
@@ -29,7 +28,7 @@ from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import prepare_data
 from bench.objects import OBJECTS, center_of_mass_offset, surface_points
-from bench.paths import cache_dir, file_lock
+from bench.paths import cache_dir, content_key, file_lock
 from bench.policies import POLICIES
 from bench.policies.env import ResidualEnv, reference_table
 from bench.policies.networks import DexH2RExtractor
@@ -161,8 +160,7 @@ def training_tasks(
 
 def run_key(payload: dict[str, Any]) -> str:
     """16 hex digits of sha256 over the run's JSON config."""
-    text = json.dumps(payload, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return content_key(payload)
 
 
 def _make_env(

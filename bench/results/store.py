@@ -21,7 +21,6 @@ at most a ``*.tmp`` file, which is never read, so a half-written cell is never t
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from collections.abc import Iterable, Mapping
@@ -36,6 +35,7 @@ import pyarrow.parquet as pq
 
 from bench.errors import BenchError, DataFormatError
 from bench.fingerprint import code_fingerprint
+from bench.paths import content_key
 from bench.provenance import code_commit, machine, now_utc
 from bench.results.schema import (
     COLUMNS,
@@ -55,8 +55,7 @@ class StoreSchemaError(BenchError, RuntimeError):
 
 def cell_key(config: Mapping[str, Any]) -> str:
     """16 hex digits of sha256(canonical JSON of ``config`` + schema version)."""
-    blob = json.dumps({"schema": SCHEMA_VERSION, "config": config}, sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    return content_key({"schema": SCHEMA_VERSION, "config": config})
 
 
 def _atomic_write_bytes(path: Path, write: Any) -> None:

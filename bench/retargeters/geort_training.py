@@ -50,7 +50,6 @@ IK outputs are ignored).
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import os
 from dataclasses import asdict, dataclass, replace
@@ -67,7 +66,7 @@ from tqdm import tqdm
 from bench.embodiments.spec import EmbodimentSpec
 from bench.fingerprint import code_fingerprint
 from bench.human.hand_frames import palm_center, wrist_frame
-from bench.paths import cache_dir, file_lock
+from bench.paths import cache_dir, content_key, file_lock
 from bench.retargeters.kinematics import RobotKinematics
 
 CACHE_VERSION = 2
@@ -388,7 +387,7 @@ class GeoRTModel(nn.Module):
 
 def _cache_key(kinematics: RobotKinematics, fields: dict[str, Any], digest: str) -> str:
     index = kinematics.index
-    blob = json.dumps(
+    return content_key(
         {
             "version": CACHE_VERSION,
             "embodiment": kinematics.spec.name,
@@ -401,10 +400,8 @@ def _cache_key(kinematics: RobotKinematics, fields: dict[str, Any], digest: str)
             "upper": np.round(index.upper, 9).tolist(),
             "config": fields,
             "data": digest,
-        },
-        sort_keys=True,
+        }
     )
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 def model_path(

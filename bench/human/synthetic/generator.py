@@ -82,7 +82,7 @@ from bench.human.synthetic.grasps import (
     synthesize_grasp,
 )
 from bench.human.synthetic.hand_model import HandModel, clip_joints, couple_dip, segment_points
-from bench.paths import cache_dir
+from bench.paths import cache_dir, content_key
 
 log = logging.getLogger(__name__)
 
@@ -593,15 +593,9 @@ def generate_dataset(
 
 def dataset_key(objects: Sequence[str], config: SyntheticConfig) -> str:
     """16 hex digits of SHA-256 of config (JSON, sorted keys), generator version and objects."""
-    payload = json.dumps(
-        {
-            "config": asdict(config),
-            "generator_version": GENERATOR_VERSION,
-            "objects": list(objects),
-        },
-        sort_keys=True,
+    return content_key(
+        {"config": asdict(config), "generator_version": GENERATOR_VERSION, "objects": list(objects)}
     )
-    return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 
 def dataset_dir(objects: Sequence[str], config: SyntheticConfig) -> Path:
