@@ -1,24 +1,30 @@
-"""The method contract: what a method gets to build itself, and a retargeter as a controller.
+"""The method contract: a method's declared entry, what it gets to build itself, and a
+retargeter as a controller.
 
-A method is a registered retargeter (:data:`bench.retargeters.RETARGETERS`, rolled out open
-loop through :class:`OpenLoopRetargeting`) or a registered policy factory
-``f(context: MethodContext, **config) -> Controller`` (:data:`bench.policies.POLICIES`,
-closed loop). Every method is rolled out by :func:`bench.eval.rollout.run_episode` on the same
-tasks. A learned method records a finished training through ``context.record_training``, a
-callback the harness supplies; it never opens the results store itself.
+Every method is a :class:`MethodEntry`: its name, kind, ``build(context, **options)`` and the
+optional declarations the harness reads (its option classes, whether it learns from the train
+split, the subset of a cell's demonstrations it is evaluated on). Policies register entries
+(:data:`bench.policies.POLICIES`); retargeters register their classes
+(:data:`bench.retargeters.RETARGETERS`, a layer below this one), which the harness turns into
+entries that roll them out open loop through :class:`OpenLoopRetargeting`
+(:func:`bench.harness.methods.method_entry`). Every method is rolled out by
+:func:`bench.eval.rollout.run_episode` on the same tasks. A learned method records a finished
+training through ``context.record_training``, a callback the harness supplies; it never opens
+the results store itself.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from bench.eval.rollout import EvalConfig
+from bench.eval.rollout import Controller, EvalConfig
 from bench.eval.task import Task
+from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, PreparedData
 from bench.retargeters import Retargeter
 from bench.retargeters.kinematics import RobotKinematics
@@ -58,6 +64,44 @@ class MethodContext:
     eval_config: EvalConfig = field(default_factory=EvalConfig)
     variant: str = "default"
     record_training: TrainingRecorder | None = None
+
+
+MethodKind = Literal["retargeter", "policy"]
+"""``retargeter``: kinematic, the whole demonstration retargeted at reset and replayed open
+loop; ``policy``: learned, closed loop."""
+
+DemonstrationSubset = Callable[[Sequence[Demonstration], Mapping[str, Any]], list[Demonstration]]
+"""``subset(demos, budget)``: the demonstrations of a cell (``demos``, the budget's selection)
+that a method is evaluated on; ``budget`` is the cell's budget as a mapping."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MethodEntry:
+    """A method as the harness runs it, declared once.
+
+    Attributes:
+        name: Registry name (``method=<name>``, options at ``methods.<name>``).
+        kind: :data:`MethodKind`.
+        build: ``build(context, **options) -> Controller``, the method for one cell; for a
+            retargeter that learns, ``options`` carry the train split's keypoints.
+        config_class: The ``kw_only`` dataclass of ``methods.<name>``, built from the job's
+            config before any cell runs (None: checked when the method builds).
+        training_class: The dataclass of ``budget.training.<name>``, for a policy's training
+            sizes (None: a budget entry is checked against ``config_class``'s ``training``
+            field, for a retargeter that learns).
+        needs_training_data: The method learns from the train split's keypoints (GeoRT).
+        select_demonstrations: The subset of a cell's demonstrations it is evaluated on
+            (:data:`DemonstrationSubset`; ViViDex-SP, one policy per trajectory); None: all
+            that the budget selects.
+    """
+
+    name: str
+    kind: MethodKind
+    build: Callable[..., Controller]
+    config_class: type | None = None
+    training_class: type | None = None
+    needs_training_data: bool = False
+    select_demonstrations: DemonstrationSubset | None = None
 
 
 class OpenLoopRetargeting:

@@ -44,10 +44,9 @@ from bench.eval.selection import (  # noqa: F401 (SPLIT_SETS re-exported)
 )
 from bench.eval.task import build_task
 from bench.fingerprint import code_fingerprint
-from bench.harness.methods import make_controller, method_origin
+from bench.harness.methods import make_controller, method_entry, method_origin
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, PreparedData, prepare_data
-from bench.policies import POLICIES
 from bench.policies.training import result_settings
 from bench.provenance import code_commit, machine, now_utc
 from bench.results.schema import SCHEMA_VERSION
@@ -280,10 +279,9 @@ def run_cell(
     """
     prepared = prepare_data(cell.embodiment, replace(setup.data, augment=False))
     demos = select_demonstrations(prepared.split(cell.split), setup.budget)
-    if cell.method in POLICIES:  # a learned method may evaluate a subset of its own
-        subset = getattr(POLICIES.get(cell.method), "select_demonstrations", None)
-        if subset is not None:
-            demos = subset(demos, asdict(setup.budget))
+    subset = method_entry(cell.method).select_demonstrations
+    if subset is not None:  # a method may evaluate a subset of its own (ViViDex-SP)
+        demos = subset(demos, asdict(setup.budget))
     if not demos:
         raise EmptyCellError(
             f"{cell.embodiment} {cell.split}: no demonstration to evaluate "

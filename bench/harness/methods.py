@@ -1,9 +1,10 @@
-"""Methods as the harness sees them: names, sets of names, and controllers built from them.
+"""Methods as the harness sees them: one lookup of declared entries, sets of names, controllers.
 
-A method is a registered retargeter (:data:`bench.retargeters.RETARGETERS`, rolled out open
-loop) or a registered policy (:data:`bench.policies.POLICIES`, closed loop); what either gets
-to build itself is the protocol's contract (:mod:`bench.eval.contract`). Method sets name
-groups for the command line: ``method=kinematic`` runs the four kinematic retargeters.
+Every method is a :class:`~bench.eval.contract.MethodEntry` (:func:`method_entry`): a
+registered policy's entry (:data:`bench.policies.POLICIES`, closed loop), or the entry of a
+registered retargeter (:data:`bench.retargeters.RETARGETERS`, rolled out open loop). What a
+method gets to build itself is the protocol's contract (:mod:`bench.eval.contract`). Method
+sets name groups for the command line: ``method=kinematic`` runs the four kinematic retargeters.
 """
 
 from __future__ import annotations
@@ -18,12 +19,17 @@ from omegaconf import DictConfig, OmegaConf
 
 from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.errors import UnknownNameError
-from bench.eval.contract import MethodContext, OpenLoopRetargeting, training_keypoints
+from bench.eval.contract import (
+    MethodContext,
+    MethodEntry,
+    OpenLoopRetargeting,
+    training_keypoints,
+)
 from bench.eval.method_names import KINEMATIC_METHODS, RL_METHODS
 from bench.eval.rollout import Controller
 from bench.paths import CONF_DIR
 from bench.policies import POLICIES
-from bench.retargeters import RETARGETERS, make_retargeter
+from bench.retargeters import RETARGETERS, Retargeter, make_retargeter
 
 METHOD_SETS: Mapping[str, tuple[str, ...]] = {
     "kinematic": KINEMATIC_METHODS,
@@ -76,6 +82,48 @@ def known_methods() -> list[str]:
     return sorted(set(RETARGETERS.names()) | set(POLICIES.names()))
 
 
+def method_entry(name: str) -> MethodEntry:
+    """The declared entry of method ``name``: the one lookup of every method.
+
+    A policy's is the entry its module registered (a plugin's plain factory is read as one, with
+    its ``config_class``, ``training_class`` and ``select_demonstrations`` attributes). A
+    retargeter's is built from its registered class: ``build`` retargets open loop
+    (:class:`~bench.eval.contract.OpenLoopRetargeting`), ``config_class`` and
+    ``needs_training_data`` are the class's (a plugin's factory function declares neither).
+
+    Raises:
+        UnknownNameError: neither a retargeter nor a policy (lists every method).
+    """
+    if name in POLICIES:
+        registered = POLICIES.get(name)
+        if isinstance(registered, MethodEntry):
+            return registered
+        return MethodEntry(
+            name=name,
+            kind="policy",
+            build=registered,
+            config_class=getattr(registered, "config_class", None),
+            training_class=getattr(registered, "training_class", None),
+            select_demonstrations=getattr(registered, "select_demonstrations", None),
+        )
+    if name not in RETARGETERS:
+        raise UnknownNameError("method", name, known_methods())
+    factory = RETARGETERS.get(name)
+    declared = isinstance(factory, type) and issubclass(factory, Retargeter)
+    return MethodEntry(
+        name=name,
+        kind="retargeter",
+        build=functools.partial(_open_loop, name),
+        config_class=factory.config_class if declared else None,
+        needs_training_data=factory.needs_training_data if declared else False,
+    )
+
+
+def _open_loop(name: str, context: MethodContext, **options: Any) -> OpenLoopRetargeting:
+    """Retargeter ``name`` on ``context``'s embodiment, as an open-loop controller."""
+    return OpenLoopRetargeting(make_retargeter(name, context.kinematics, **options))
+
+
 def resolve_methods(selection: str | Sequence[str]) -> tuple[str, ...]:
     """Method names of ``selection``: a method, a method set, or a list of either; in order.
 
@@ -106,30 +154,31 @@ def method_origin(name: str) -> str:
 def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[str, Any]) -> None:
     """Builds method ``name``'s option dataclasses from its config, before any cell runs.
 
-    A factory's ``config_class`` (the dataclass of ``methods.<name>``) and a policy's
-    ``training_class`` (that of ``budget.training.<name>``) are built with
-    :func:`~bench.config.dataclass_from_cfg`; a factory without them is checked when it builds.
+    The entry's ``config_class`` (the dataclass of ``methods.<name>``) and ``training_class``
+    (that of ``budget.training.<name>``) are built with :func:`~bench.config.dataclass_from_cfg`;
+    a method without them is checked when it builds. A retargeter that learns may have its
+    ``training`` options sized by ``budget.training.<name>``.
 
     Raises:
         ConfigError: an unknown key or a bad value, naming ``methods.<name>.<key>``.
     """
-    factory = POLICIES.get(name) if name in POLICIES else RETARGETERS.get(name)
+    entry = method_entry(name)
     options = {k: v for k, v in params.items() if k != "_target_"}
     node = (budget.get("training") or {}).get(name)
-    config_class = getattr(factory, "config_class", None)
-    if is_dataclass(config_class):
-        dataclass_from_cfg(config_class, options, f"methods.{name}")
-    training_class = getattr(factory, "training_class", None)
-    if is_dataclass(training_class):
-        dataclass_from_cfg(training_class, node, f"budget.training.{name}")
-    elif node is not None and name not in POLICIES:
-        if not getattr(factory, "needs_training_data", False):
+    if is_dataclass(entry.config_class):
+        dataclass_from_cfg(entry.config_class, options, f"methods.{name}")
+    if is_dataclass(entry.training_class):
+        dataclass_from_cfg(entry.training_class, node, f"budget.training.{name}")
+    elif node is not None and entry.kind == "retargeter":
+        if not entry.needs_training_data:
             raise ConfigError(
                 f"budget.training.{name}: method '{name}' learns nothing, so a budget cannot "
                 "size its training. Remove the entry; budgets size the training of: "
                 f"{', '.join(trained_retargeters())}, and the policies."
             )
-        sizes_class = get_type_hints(config_class).get("training") if config_class else None
+        sizes_class = (
+            get_type_hints(entry.config_class).get("training") if entry.config_class else None
+        )
         if not is_dataclass(sizes_class):
             raise ConfigError(
                 f"budget.training.{name}: method '{name}' has no 'training' options (a "
@@ -142,9 +191,7 @@ def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[s
 
 def trained_retargeters() -> list[str]:
     """Registered retargeters that learn from the train split (``needs_training_data``)."""
-    return [
-        n for n in RETARGETERS.names() if getattr(RETARGETERS.get(n), "needs_training_data", False)
-    ]
+    return [n for n in RETARGETERS.names() if method_entry(n).needs_training_data]
 
 
 def budget_training_options(
@@ -162,15 +209,13 @@ def make_controller(name: str, params: Mapping[str, Any], context: MethodContext
     """The controller of method ``name`` built with ``params`` (its config without ``_target_``).
 
     Retargeters that learn from human data (``needs_training_data``) get the train split's
-    keypoints.
+    keypoints, and the budget's ``training.<name>`` sizes.
     """
+    entry = method_entry(name)
     options = {k: v for k, v in params.items() if k != "_target_"}
-    if name in POLICIES:
-        return POLICIES.get(name)(context, **options)
-    factory = RETARGETERS.get(name)
-    if getattr(factory, "needs_training_data", False):
+    if entry.needs_training_data:
         options["human_keypoints"] = training_keypoints(context.data)
         sizes = (context.budget.get("training") or {}).get(name)
         if sizes is not None:
             options["training"] = budget_training_options(options, sizes)
-    return OpenLoopRetargeting(make_retargeter(name, context.kinematics, **options))
+    return entry.build(context, **options)

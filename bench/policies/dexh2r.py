@@ -16,12 +16,13 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from bench.config import dataclass_from_cfg, require
 from bench.errors import DataFormatError
+from bench.eval.contract import MethodContext, MethodEntry
 from bench.eval.rollout import EvalConfig
 from bench.eval.task import Task, build_task, primitive_settings
 from bench.fingerprint import code_fingerprint
@@ -48,9 +49,6 @@ from bench.policies.training import (
 )
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
-
-if TYPE_CHECKING:
-    from bench.eval.contract import MethodContext
 
 log = logging.getLogger(__name__)
 
@@ -332,6 +330,13 @@ def _load_cached(run_dir: Path) -> TrainedPolicy:
     return _LOADED[run_dir]
 
 
-dexh2r_policy.config_class = DexH2RConfig  # type: ignore[attr-defined]
-dexh2r_policy.training_class = DexH2RTraining  # type: ignore[attr-defined]
-POLICIES.register("dexh2r", dexh2r_policy)
+POLICIES.register(
+    "dexh2r",
+    MethodEntry(
+        name="dexh2r",
+        kind="policy",
+        build=dexh2r_policy,
+        config_class=DexH2RConfig,
+        training_class=DexH2RTraining,
+    ),
+)

@@ -43,7 +43,7 @@ on the :class:`~bench.eval.task.Task`'s time base (``research/methods.md`` §4):
 
 The budget's ``max_trajectories`` (:class:`ViViDexSPTraining`) limits each cell to a fixed
 subset of its demonstrations: those with the smallest sha256(``subset_seed``:demo id), the same
-for every seed. :func:`evaluation_subset` (the factory's ``select_demonstrations`` hook)
+for every seed. :func:`evaluation_subset` (its entry's ``select_demonstrations``)
 picks it from a cell's demonstrations; an episode of a demonstration outside it fails with a
 message saying so.
 """
@@ -58,7 +58,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
 import mujoco
@@ -66,6 +66,7 @@ import numpy as np
 
 from bench.config import dataclass_from_cfg, require
 from bench.errors import DataFormatError, SimulationUnstableError
+from bench.eval.contract import MethodContext, MethodEntry
 from bench.eval.rollout import EvalConfig, perturbed_pose
 from bench.eval.selection import SPLITS, BudgetConfig, select_demonstrations
 from bench.eval.task import Task, primitive_settings
@@ -90,9 +91,6 @@ from bench.policies.vividex_rewards import MimicRewardConfig, MimicState, mimic_
 from bench.policies.vividex_rewards import termination_reason as mimic_termination
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
-
-if TYPE_CHECKING:
-    from bench.eval.contract import MethodContext
 
 log = logging.getLogger(__name__)
 
@@ -570,7 +568,7 @@ def evaluation_subset(
 ) -> list[Demonstration]:
     """The demonstrations of a cell (``demos``) that ViViDex-SP trains and evaluates.
 
-    The hook for :func:`bench.harness.cells.run_cell` (``select_demonstrations`` of the factory):
+    The entry's ``select_demonstrations`` (:data:`bench.eval.contract.DemonstrationSubset`):
     ``budget`` is the cell's budget as a mapping (``asdict(BudgetConfig)``).
     """
     return select_trajectories(demos, training_settings(budget))
@@ -696,9 +694,14 @@ def vividex_sp_policy(context: MethodContext, **options: Any) -> StatePolicyCont
     return StatePolicyController(context, config, training_settings(context.budget))
 
 
-vividex_sp_policy.select_demonstrations = evaluation_subset  # type: ignore[attr-defined]
-"""The hook that limits a cell to the budget's ``max_trajectories`` subset (see the module)."""
-
-vividex_sp_policy.config_class = ViViDexSPConfig  # type: ignore[attr-defined]
-vividex_sp_policy.training_class = ViViDexSPTraining  # type: ignore[attr-defined]
-POLICIES.register(METHOD, vividex_sp_policy)
+POLICIES.register(
+    METHOD,
+    MethodEntry(
+        name=METHOD,
+        kind="policy",
+        build=vividex_sp_policy,
+        config_class=ViViDexSPConfig,
+        training_class=ViViDexSPTraining,
+        select_demonstrations=evaluation_subset,  # the budget's max_trajectories subset
+    ),
+)

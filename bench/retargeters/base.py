@@ -119,6 +119,9 @@ class Retargeter(ABC):
     config_class: ClassVar[type[RetargeterConfig]] = RetargeterConfig
     """The ``kw_only`` dataclass of the retargeter's options: the harness builds it from the
     method's config before any cell runs, so that a bad key or value stops the job up front."""
+    needs_training_data: ClassVar[bool] = False
+    """The retargeter learns from the train split: its factory gets ``human_keypoints``, every
+    frame of the train split's demonstrations (GeoRT)."""
 
     def __init__(self, kinematics: RobotKinematics, config: RetargeterConfig | None = None):
         self.kinematics = kinematics

@@ -5,10 +5,22 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+from dataclasses import is_dataclass
 
-from bench.harness.methods import listed_method_configs, method_configs
+import pytest
+
+from bench.errors import UnknownNameError
+from bench.harness.methods import (
+    known_methods,
+    listed_method_configs,
+    method_configs,
+    method_entry,
+)
 from bench.paths import REPO_ROOT
+from bench.policies import POLICIES
 from bench.results.store import ResultsStore
+from bench.retargeters import RETARGETERS
+from bench.retargeters.position import PositionConfig
 from tests.harness.test_cli import bench_command
 
 NEW_RETARGETER = '''"""Position retargeting with a fixed iteration count (a test's new built-in method)."""
@@ -66,3 +78,46 @@ def test_listed_methods_keep_the_job_config_and_unlisted_ones_get_their_yaml():
     }
     composed = {"position": {"iterations": 3}}
     assert method_configs(composed) == composed  # no YAML merged under a listed method
+
+
+@pytest.mark.parametrize("name", known_methods())
+def test_every_registered_method_has_a_declared_entry(name):
+    entry = method_entry(name)
+    assert entry.name == name and callable(entry.build)
+    assert entry.kind == ("policy" if name in POLICIES else "retargeter")
+    if entry.kind == "policy":
+        assert POLICIES.get(name) is entry  # our policies register their entries
+        assert is_dataclass(entry.config_class) and is_dataclass(entry.training_class)
+    else:
+        factory = RETARGETERS.get(name)
+        if isinstance(factory, type):  # a Retargeter class declares its options
+            assert entry.config_class is factory.config_class
+            assert entry.needs_training_data is factory.needs_training_data
+        else:  # a plugin's factory function (the reference plugins) declares nothing
+            assert entry.config_class is None and not entry.needs_training_data
+        assert entry.training_class is None
+    assert (entry.select_demonstrations is not None) == (name == "vividex_sp")
+    assert entry.needs_training_data == (name == "geort")
+
+
+def test_a_plugins_plain_policy_factory_is_read_as_an_entry(monkeypatch):
+    def factory(context, **options):
+        raise AssertionError("not built here")
+
+    def subset(demos, budget):
+        return list(demos)[:1]
+
+    factory.config_class = PositionConfig
+    factory.select_demonstrations = subset
+    monkeypatch.setitem(POLICIES._entries, "plain_policy", factory)
+    entry = method_entry("plain_policy")
+    assert (entry.kind, entry.build, entry.config_class) == ("policy", factory, PositionConfig)
+    assert entry.training_class is None and entry.select_demonstrations is subset
+
+
+def test_an_unknown_method_lists_every_method():
+    with pytest.raises(UnknownNameError) as error:
+        method_entry("nope")
+    assert str(error.value) == (
+        f"Unknown method 'nope'. Valid method names: {', '.join(known_methods())}."
+    )
