@@ -163,7 +163,7 @@ def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[s
         ConfigError: an unknown key or a bad value, naming ``methods.<name>.<key>``.
     """
     entry = method_entry(name)
-    options = {k: v for k, v in params.items() if k != "_target_"}
+    options = dict(params)
     node = (budget.get("training") or {}).get(name)
     if is_dataclass(entry.config_class):
         dataclass_from_cfg(entry.config_class, options, f"methods.{name}")
@@ -206,13 +206,13 @@ def budget_training_options(
 
 
 def make_controller(name: str, params: Mapping[str, Any], context: MethodContext) -> Controller:
-    """The controller of method ``name`` built with ``params`` (its config without ``_target_``).
+    """The controller of method ``name`` built with ``params`` (its ``methods.<name>`` config).
 
     Retargeters that learn from human data (``needs_training_data``) get the train split's
     keypoints, and the budget's ``training.<name>`` sizes.
     """
     entry = method_entry(name)
-    options = {k: v for k, v in params.items() if k != "_target_"}
+    options = dict(params)
     if entry.needs_training_data:
         options["human_keypoints"] = training_keypoints(context.data)
         sizes = (context.budget.get("training") or {}).get(name)

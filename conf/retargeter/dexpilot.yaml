@@ -1,7 +1,6 @@
 # DexPilot retargeting (Handa et al. 2020, as dex-retargeting's DexPilotOptimizer codes it):
 # fingertip-pair and palm->fingertip vectors with distance-dependent projection.
 # One key per field of bench.retargeters.dexpilot.DexPilotConfig, same defaults.
-_target_: bench.retargeters.dexpilot.DexPilotRetargeter
 control_rate: 10.0
 step_factor: 1.2
 low_pass_alpha: null # output filter q <- a q + (1 - a) q_prev, a in (0, 1]; null = off

@@ -1,8 +1,7 @@
 # DexH2R's primitive (paper Eq. 3-4): alpha-scaled keypoints about the object, all joints.
 # One key per field of bench.retargeters.position.PositionConfig, same defaults
-# (tests/retargeters/test_position.py checks they match). Build with
-# hydra.utils.instantiate(cfg.retargeter, kinematics=kin).
-_target_: bench.retargeters.position.PositionRetargeter
+# (tests/retargeters/test_position.py checks they match). The registry builds it by name:
+# bench.retargeters.make_retargeter("position", kinematics, **cfg).
 control_rate: 10.0   # Hz, the paper's control rate
 step_factor: 1.2     # d = step_factor * v_max / control_rate ("slightly above" v_max / f)
 low_pass_alpha: null # output filter q <- a q + (1 - a) q_prev, a in (0, 1]; null = off

@@ -1,7 +1,6 @@
 # Vector retargeting (AnyTeleop / dex-retargeting VectorOptimizer): palm->fingertip vectors,
 # hand joints only, arm from the wrist tracker. One key per field of
 # bench.retargeters.vector.VectorConfig, same defaults.
-_target_: bench.retargeters.vector.VectorRetargeter
 control_rate: 10.0
 step_factor: 1.2
 low_pass_alpha: null # output filter q <- a q + (1 - a) q_prev, a in (0, 1]; null = off

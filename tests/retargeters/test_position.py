@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import hydra.utils
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -131,13 +130,12 @@ def test_qp_failure_falls_back_to_previous(
 
 
 @pytest.mark.parametrize("name", OWNED)
-def test_hydra_config_builds_the_registered_class_with_its_defaults(name: str) -> None:
-    cfg = OmegaConf.load(CONF / f"{name}.yaml")
+def test_the_yaml_config_builds_the_registered_class_with_its_defaults(name: str) -> None:
+    options = OmegaConf.to_container(OmegaConf.load(CONF / f"{name}.yaml"))
     kin = kinematics("allegro_gen3")
-    retargeter = hydra.utils.instantiate(cfg, kinematics=kin)
+    retargeter = make_retargeter(name, kin, **options)
     assert type(retargeter) is RETARGETERS.get(name)
     assert retargeter.kinematics is kin
-    options = {k: v for k, v in OmegaConf.to_container(cfg).items() if k != "_target_"}
     defaults = {f.name: f.default for f in dataclasses.fields(retargeter.params)}
     assert options == defaults
     assert retargeter.params == type(retargeter.params)(**options)
