@@ -94,9 +94,19 @@ def setup_from_record(config: dict[str, Any]) -> tuple[Cell, Setup]:
             training=training,
         ),
         variant=config["variant"],
-        methods={cell.method: config["method_config"]},
+        methods={cell.method: _current_options(config["method_config"])},
     )
     return cell, setup
+
+
+LEGACY_OPTIONS = ("_target_",)
+"""Method-config keys that older cells stored and no code reads: the retargeter YAMLs carried
+a ``_target_`` until the registry alone built methods. A cell rebuilt without them has another
+key at the current code, so :func:`verify_cell` reports it ``moved``; replays run it."""
+
+
+def _current_options(options: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in options.items() if key not in LEGACY_OPTIONS}
 
 
 def compare_records(stored: pd.DataFrame, now: pd.DataFrame, limit: int = 10) -> list[str]:

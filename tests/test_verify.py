@@ -9,7 +9,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from bench.results.store import ResultsStore
+from bench.results.store import ResultsStore, cell_key
 from bench.verify import compare_records, main
 
 from .harness.test_cli import cell_files, run_bench
@@ -61,3 +61,20 @@ def test_compare_records_treats_nan_as_equal_and_names_the_column():
     b = a.assign(wall_s=[3.0, 4.0])
     assert compare_records(a, b) == []
     assert compare_records(a, b.assign(e_p=[float("nan"), 0.25])) == ["y: e_p 0.5 -> 0.25"]
+
+
+def test_a_cell_stored_with_a_legacy_target_is_reported_moved(store_dir, tmp_path, capsys):
+    source = ResultsStore(store_dir)
+    (key,) = (path.stem for path in source.cells_dir.glob("*.parquet"))
+    config = source.cell_config(key)
+    config["method_config"] = {
+        "_target_": "bench.retargeters.position.PositionRetargeter",
+        **config["method_config"],
+    }
+    legacy = cell_key(config)
+    old = ResultsStore(tmp_path / "old")
+    old.write_cell(legacy, source.load_cell(key).to_dict("records"), config)
+    assert main(["--results-dir", str(tmp_path / "old")]) == 1
+    out = capsys.readouterr().out
+    assert f"MOVED    leap_ur5e position test_unseen seed 0 [{legacy}]" in out
+    assert f"the current code stores this cell as {key}" in out
