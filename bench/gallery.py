@@ -13,7 +13,10 @@ physics, budget ``cpu``), into ``--out`` (default ``docs/figures/gallery``):
   demonstration's lift step; grasped late: the grasp; dropped and followed: the end).
 
 Episodes are run as their cells would run them (:func:`bench.harness.cells.evaluate_demonstration`)
-and filmed from their recorded states (:mod:`bench.eval.film`).
+and filmed from their recorded states (:mod:`bench.eval.film`). A method that learns from the
+train split (GeoRT) is trained in a second process while the home pictures and the other
+methods' episodes are made, so a cold cache costs its training once, on the other core; the
+map is the one its cells use (the same cache entry).
 
     python -m bench.gallery [--out DIR] [--episodes N] [overrides ...]
 """
@@ -21,9 +24,11 @@ and filmed from their recorded states (:mod:`bench.eval.film`).
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from itertools import groupby
 from pathlib import Path
@@ -44,7 +49,9 @@ from bench.harness.cells import (
     select_demonstrations,
 )
 from bench.harness.job import compose_job, plan_cells, setup_from_cfg
-from bench.human.pipeline import prepare_data
+from bench.harness.methods import method_entry
+from bench.human.demonstration import Demonstration
+from bench.human.pipeline import PreparedData, prepare_data
 from bench.scenes.render import SceneCamera, preset_azimuth, with_caption, write_picture
 from bench.scenes.table_top import make_scene, scene_models_kept
 
@@ -111,14 +118,19 @@ def home_pictures(folder: Path, setup: Setup) -> list[Path]:
     return paths
 
 
-def record_episodes(cells: Sequence[Cell], setup: Setup, episodes: int) -> list[list[Shot]]:
-    """The cells' methods on the first demonstration of the first ``episodes`` test_seen
-    objects: one list of shots (one per method) per demonstration."""
-    embodiment = cells[0].embodiment
-    prepared = prepare_data(embodiment, replace(setup.data, augment=False))
+def gallery_demonstrations(
+    prepared: PreparedData, setup: Setup, episodes: int
+) -> list[Demonstration]:
+    """The first demonstration of each of the first ``episodes`` test_seen objects."""
     chosen = select_demonstrations(prepared.split("test_seen"), setup.budget)
-    demos = [next(group) for _, group in groupby(chosen, key=lambda d: d.object_name)]
-    demos = demos[:episodes]
+    return [next(group) for _, group in groupby(chosen, key=lambda d: d.object_name)][:episodes]
+
+
+def record_episodes(
+    cells: Sequence[Cell], setup: Setup, prepared: PreparedData, demos: Sequence[Demonstration]
+) -> list[list[Shot]]:
+    """The cells' methods on ``demos``: one list of shots (one per method) per demonstration."""
+    embodiment = cells[0].embodiment
     rows: list[list[Shot]] = [[] for _ in demos]
     for cell in cells:
         for i, demo in enumerate(demos):
@@ -129,14 +141,49 @@ def record_episodes(cells: Sequence[Cell], setup: Setup, episodes: int) -> list[
     return rows
 
 
+@contextmanager
+def learned_methods_built_aside(
+    cells: Sequence[Cell], setup: Setup, object_name: str
+) -> Iterator[None]:
+    """Builds the cells' methods that learn from the train split (GeoRT) in a second process
+    while the block runs: the block's own build of such a method waits on the cache's lock and
+    loads the map trained aside, the same cache entry its cells use."""
+    learning = [cell for cell in cells if method_entry(cell.method).needs_training_data]
+    if not learning:
+        yield
+        return
+    builder = mp.get_context("spawn").Process(
+        target=build_methods, args=(learning, setup, object_name), daemon=True
+    )
+    builder.start()
+    try:
+        yield
+    finally:
+        builder.join(timeout=60)  # done by now: the block loaded its map
+        if builder.is_alive():
+            builder.terminate()
+
+
+def build_methods(cells: Sequence[Cell], setup: Setup, object_name: str) -> None:
+    """Builds each cell's method once for ``object_name``, which fills its caches."""
+    prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
+    for cell in cells:
+        object_run(cell, setup, object_name, prepared)
+
+
 def make_gallery(folder: Path, overrides: Sequence[str], episodes: int = 2) -> list[Path]:
     """Writes the gallery into ``folder``; returns the pictures' paths."""
     cfg = compose_job([*overrides, "split=test_seen"])
     cells = plan_cells(cfg)  # a bad name or value fails before any picture
     setup = setup_from_cfg(cfg)
-    with scene_models_kept(len(EMBODIMENTS.names()) + episodes):  # each scene compiled once
+    prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
+    demos = gallery_demonstrations(prepared, setup, episodes)
+    with (
+        scene_models_kept(len(EMBODIMENTS.names()) + episodes),  # each scene compiled once
+        learned_methods_built_aside(cells, setup, demos[0].object_name),
+    ):
         paths = home_pictures(folder, setup)
-        rows = record_episodes(cells, setup, episodes)
+        rows = record_episodes(cells, setup, prepared, demos)
     for n, shots in enumerate(rows):
         frame = lift_frame(shots[0].recording)  # the same task for every method
         tiles = [picture(shot, frame) for shot in shots]

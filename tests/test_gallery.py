@@ -6,6 +6,7 @@ import imageio.v3 as iio
 
 from bench.embodiments import EMBODIMENTS
 from bench.gallery import main
+from bench.paths import cache_dir
 
 from .eval import FAST_OVERRIDES
 
@@ -31,3 +32,18 @@ def test_bad_gallery_input_exits_2(tmp_path, capsys):
     assert capsys.readouterr().err == "error: --episodes 0: expected an integer >= 1\n"
     assert main(["--out", str(tmp_path), "method=nope"]) == 2
     assert capsys.readouterr().err.startswith("error: Unknown method 'nope'. Valid method names:")
+
+
+def test_a_learned_map_trained_aside_is_the_one_its_episodes_use(tmp_path, capsys):
+    out = tmp_path / "gallery"
+    overrides = ["--episodes", "1", *FAST_OVERRIDES, "method=[position,geort]"]
+    maps = sorted((cache_dir() / "geort").rglob("*.pt"))
+    assert main(["--out", str(out), *overrides]) == 0
+    assert iio.imread(out / "grasp_0.png").shape == (360, 2 * 480, 3)
+    trained = sorted(set((cache_dir() / "geort").rglob("*.pt")) - set(maps))
+    # one map (plus its FK when that was cold) for the job's config: the aside process and
+    # the episode shared one cache entry; a second gallery trains nothing
+    assert len([p for p in trained if not p.name.startswith("fk-")]) <= 1
+    assert main(["--out", str(out), *overrides]) == 0
+    assert sorted((cache_dir() / "geort").rglob("*.pt")) == sorted({*maps, *trained})
+    assert capsys.readouterr().out.count("gallery: ") == 2
