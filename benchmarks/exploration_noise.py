@@ -2,7 +2,7 @@
 
 A freshly initialised PPO policy acts u_t = μ + σ·ε_t with μ ≈ 0 and σ = exp(log_std_init),
 clipped to [−1, 1]. The residual accumulates (x_t = q^p_t + δ_t, δ_t = δ_{t−1} + s·u_t,
-:mod:`bench.policies.residual`), so the noise is a random walk on the joint targets whose
+:mod:`bench.policies.dexh2r.residual`), so the noise is a random walk on the joint targets whose
 spread after t steps is about s·σ·√t. This script rolls out ``ResidualEnv`` (training
 demonstrations, the training resets and start noise) with μ = 0 for each σ and prints the
 training episodes' SR_grasp, SR_follow and reset reasons: the success rate that PPO's first

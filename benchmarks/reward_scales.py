@@ -26,7 +26,7 @@ warnings.filterwarnings("ignore", message=".*DISPLAY.*")
 from bench.eval.rollout import EvalConfig  # noqa: E402
 from bench.human.pipeline import DataConfig, prepare_data  # noqa: E402
 from bench.policies.dexh2r import DexH2RConfig, _make_env, training_tasks  # noqa: E402
-from bench.policies.rewards import sum_of_squares  # noqa: E402
+from bench.policies.dexh2r.rewards import sum_of_squares  # noqa: E402
 from bench.scenes.table_top import SceneConfig, make_scene  # noqa: E402
 
 RESETS = ("fingertips", "reaching", "following")

@@ -41,7 +41,7 @@ warnings.filterwarnings("ignore", message=".*DISPLAY.*")
 
 from train_speed import training_setup  # noqa: E402  (same folder)
 
-from bench.policies.training import make_vec_env  # noqa: E402
+from bench.policies.ppo.training import make_vec_env  # noqa: E402
 from bench.scenes import table_top  # noqa: E402
 
 

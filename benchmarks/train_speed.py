@@ -89,13 +89,13 @@ from bench.policies.dexh2r import (  # noqa: E402
     shape_clouds,
     training_tasks,
 )
-from bench.policies.env import ResidualEnv  # noqa: E402
-from bench.policies.networks import DexH2RExtractor  # noqa: E402
-from bench.policies.normalizer import ObservationNormalizer  # noqa: E402
-from bench.policies.storage import parameter_digest  # noqa: E402
-from bench.policies.training import make_vec_env, new_model, normalized_env, train_ppo  # noqa: E402
-from bench.policies.vec_env import GroupedSubprocVecEnv  # noqa: E402
-from bench.policies.worker_rollouts import collect_group  # noqa: E402
+from bench.policies.dexh2r.env import ResidualEnv  # noqa: E402
+from bench.policies.dexh2r.networks import DexH2RExtractor  # noqa: E402
+from bench.policies.ppo.normalizer import ObservationNormalizer  # noqa: E402
+from bench.policies.ppo.storage import parameter_digest  # noqa: E402
+from bench.policies.ppo.training import make_vec_env, new_model, normalized_env, train_ppo  # noqa: E402
+from bench.policies.ppo.vec_env import GroupedSubprocVecEnv  # noqa: E402
+from bench.policies.ppo.worker_rollouts import collect_group  # noqa: E402
 from bench.scenes.table_top import Scene, SceneConfig, make_scene  # noqa: E402
 
 VECTORISED: Final = (
@@ -323,7 +323,7 @@ def rollout_rate(
     first_step: int,
 ) -> float:
     """Env steps/s of one rollout of about ``steps`` env steps collected by ``venv``'s workers
-    (:func:`~bench.policies.worker_rollouts.collect_group`), the answers' transfer included."""
+    (:func:`~bench.policies.ppo.worker_rollouts.collect_group`), the answers' transfer included."""
     n_steps = max(1, steps // venv.num_envs)
     start = time.perf_counter()
     venv.run_in_workers(collect_group, policy_bytes, normalize, n_steps, 0, first_step)

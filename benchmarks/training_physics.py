@@ -1,6 +1,6 @@
 """DexH2R's training envs on the cpu budget's training physics against the benchmark's physics.
 
-``budget.training.dexh2r.physics`` (:class:`~bench.policies.training.TrainingPhysics`) makes
+``budget.training.dexh2r.physics`` (:class:`~bench.policies.ppo.training.TrainingPhysics`) makes
 the training envs cheaper; evaluation keeps the benchmark's physics. Measured in one run, per
 embodiment, on the same train demonstrations with their Position primitives:
 
@@ -35,7 +35,7 @@ from train_speed import cpu_training, extractor_kwargs, training_setup
 
 from bench.config import dataclass_from_cfg
 from bench.embodiments import EMBODIMENTS
-from bench.policies.training import (
+from bench.policies.ppo.training import (
     TrainingPhysics,
     make_vec_env,
     new_model,

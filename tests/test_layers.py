@@ -133,6 +133,6 @@ def test_no_import_cycle_among_the_packages():
 def test_a_package_cycle_is_caught():
     pairs = {
         ("bench.eval.cells", "bench.policies.dexh2r"),
-        ("bench.policies.env", "bench.eval.task"),
+        ("bench.policies.dexh2r.env", "bench.eval.task"),
     }
     assert package_cycles(pairs) == [["bench.eval", "bench.policies", "bench.eval"]]

@@ -47,7 +47,7 @@ from bench.fingerprint import code_fingerprint
 from bench.harness.methods import make_controller, method_entry, method_origin
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, PreparedData, prepare_data
-from bench.policies.training import result_settings
+from bench.policies.ppo.training import result_settings
 from bench.provenance import code_commit, machine, now_utc
 from bench.results.schema import SCHEMA_VERSION
 from bench.results.store import ResultsStore

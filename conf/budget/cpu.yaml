@@ -17,7 +17,7 @@ training:
     worker_kind: processes
     # lockstep (SB3: the policy in the training process, every env stepping once per policy
     # pass) or workers (each worker process runs the policy on its envs for a whole rollout;
-    # other numbers than lockstep's; bench.policies.worker_rollouts). Every stored run: lockstep
+    # other numbers than lockstep's; bench.policies.ppo.worker_rollouts). Every stored run: lockstep
     collection: lockstep
     n_steps: 256
     batch_size: 256

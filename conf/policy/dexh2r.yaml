@@ -9,7 +9,7 @@ dense_reward: true       # false: only the lift and following terms (no_dense_re
 residual_scale: 0.5      # |a^r| <= residual_scale * v_max * dt per joint
 hold_steps: 5            # training episodes go on this many steps past the demonstration's end
 # The paper's reward table: weight, decay; unit (m) of the exponent's distances (not in the
-# paper, see bench.policies.rewards); reset threshold.
+# paper, see bench.policies.dexh2r.rewards); reset threshold.
 reward:
   fingertips: {weight: 1.0, decay: 0.4, unit: 0.09, threshold: 0.1}
   fingerdips: {weight: 0.5, decay: 0.4, unit: 0.09, threshold: null}

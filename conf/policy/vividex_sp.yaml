@@ -8,7 +8,7 @@ min_pregrasp_step: 7     # trajectories with P < 7 are excluded (ViViDex drops p
 action_scale: 0.25       # after P: |x_t - x_{t-1}| <= action_scale * v_max * dt per joint
 hold_steps: 5            # training episodes go on this many steps past the demonstration's end
 # ViViDex's ObjectMimic reward after P, only while a robot geom touches the object
-# (bench.policies.vividex_rewards): exponents are linear in the errors (unit 1).
+# (bench.policies.vividex_sp.rewards): exponents are linear in the errors (unit 1).
 reward:
   contact_weight: 0.5                                  # per finger in contact
   object_pose: {weight: 10.0, decay: 50.0, unit: 1.0, threshold: 0.25}  # exp(-50(|c-c^| + 0.1 theta/pi)); terminate at |c-c^| >= 0.25 m

@@ -30,7 +30,7 @@ from bench.human.augmentation import AugmentationConfig
 from bench.human.pipeline import prepare_data
 from bench.objects import rest_height
 from bench.paths import CONF_DIR
-from bench.policies.training import TrainingSummary
+from bench.policies.ppo.training import TrainingSummary
 from bench.provenance import code_commit
 from bench.results.store import ResultsStore, cell_key
 from bench.retargeters import reference

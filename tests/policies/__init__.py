@@ -8,7 +8,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from bench.policies.training import PPOConfig, TrainingSummary, train_ppo
+from bench.policies.ppo.training import PPOConfig, TrainingSummary, train_ppo
 
 
 class TinyEnv(gym.Env):

@@ -12,11 +12,11 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from bench.config import ConfigError
-from bench.policies.normalizer import ObservationNormalizer
-from bench.policies.storage import parameter_digest
-from bench.policies.training import result_settings
-from bench.policies.vec_env import WorkerGroup
-from bench.policies.worker_rollouts import collect_group, merge_groups, noise_seed
+from bench.policies.ppo.normalizer import ObservationNormalizer
+from bench.policies.ppo.storage import parameter_digest
+from bench.policies.ppo.training import result_settings
+from bench.policies.ppo.vec_env import WorkerGroup
+from bench.policies.ppo.worker_rollouts import collect_group, merge_groups, noise_seed
 from tests.policies import TINY, TinyEnv, train_tiny
 
 WORKERS = replace(TINY, n_envs=4, total_steps=256, checkpoint_every=10, collection="workers")

@@ -1,8 +1,8 @@
 """The observation normaliser of a training run, frozen: ``VecNormalize``'s statistics as data.
 
 Stored as JSON with every finished policy (``normalizer.json``,
-:mod:`bench.policies.storage`) and sent, in memory, to the rollout workers of
-``collection="workers"`` (:mod:`bench.policies.worker_rollouts`).
+:mod:`bench.policies.ppo.storage`) and sent, in memory, to the rollout workers of
+``collection="workers"`` (:mod:`bench.policies.ppo.worker_rollouts`).
 """
 
 from __future__ import annotations

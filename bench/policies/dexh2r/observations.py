@@ -16,7 +16,7 @@ per finger, joints n (22 LEAP + UR5e, 23 Allegro + Gen3 where the paper's arm gi
 - p_t are the origins of the hand's jointed links (one per hand joint);
 - past the demonstration's end the goal frames repeat its last frame;
 - ρ_obj is the object's scale α and its index in the object catalog; the shape encoder looks
-  the index's 1024-point surface cloud up (:mod:`bench.policies.networks`).
+  the index's 1024-point surface cloud up (:mod:`bench.policies.dexh2r.networks`).
 """
 
 from __future__ import annotations

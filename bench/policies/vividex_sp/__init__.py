@@ -26,12 +26,12 @@ on the :class:`~bench.eval.task.Task`'s time base (``research/methods.md`` §4):
    after the step just taken (clamped to the last frame), palm − object (3), fingertips −
    object (F·3), palm − final goal (3), object − final goal (3) and sin/cos(k·t/T) for
    k = 1, 4, 6, 8 (T the demonstration's length in steps).
-4. **Reward** :mod:`bench.policies.vividex_rewards` (ViViDex ``ObjectMimic``) after P,
+4. **Reward** :mod:`bench.policies.vividex_sp.rewards` (ViViDex ``ObjectMimic``) after P,
    with the primitive's fingertips through forward kinematics as the reference hand; an
    episode terminates when the object is 0.25 m from its trajectory and is truncated
    ``hold_steps`` after the demonstration's end.
 5. **Training.** One policy per evaluated test trajectory, trained with
-   :func:`bench.policies.training.train_ppo` on :class:`StatePolicyEnv` (each episode starts
+   :func:`bench.policies.ppo.training.train_ppo` on :class:`StatePolicyEnv` (each episode starts
    at the task's start with the evaluation's start-pose noise) and cached under
    ``cache_dir()/policies/vividex_sp/<embodiment>/<key>``, the key hashing the trajectory's id
    and content, the embodiment spec, method and training config, scene and evaluation
@@ -58,9 +58,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 
@@ -75,8 +74,7 @@ from bench.human.demonstration import Demonstration
 from bench.paths import cache_dir, file_lock
 from bench.policies import POLICIES
 from bench.policies.dexh2r import run_key
-from bench.policies.env import ResidualEnv, observation_space
-from bench.policies.training import (
+from bench.policies.ppo.training import (
     PPOConfig,
     TrainedPolicy,
     TrainingSummary,
@@ -87,8 +85,9 @@ from bench.policies.training import (
     train_ppo,
     training_scene,
 )
-from bench.policies.vividex_rewards import MimicRewardConfig, MimicState, mimic_terms
-from bench.policies.vividex_rewards import termination_reason as mimic_termination
+from bench.policies.task_env import TaskEnv
+from bench.policies.vividex_sp.rewards import MimicRewardConfig, MimicState, mimic_terms
+from bench.policies.vividex_sp.rewards import termination_reason as mimic_termination
 from bench.retargeters.kinematics import RobotKinematics
 from bench.scenes.table_top import Scene, SceneConfig, make_scene, scene_settings
 
@@ -250,8 +249,8 @@ def time_features(step: int, length: int) -> np.ndarray:
 class StatePolicyEpisode:
     """Targets, state and reward of one ViViDex-SP episode of ``task`` (scene at its start state).
 
-    The interface of :class:`~bench.policies.residual.ResidualEpisode` that
-    :class:`~bench.policies.env.ResidualEnv` steps: ``targets_for``, ``observation``,
+    The interface of :class:`~bench.policies.dexh2r.residual.ResidualEpisode` that
+    :class:`~bench.policies.task_env.TaskEnv` steps: ``targets_for``, ``observation``,
     ``reward``, ``step``, ``task``, ``scene``, ``rest_z``.
 
     Args:
@@ -353,14 +352,14 @@ class StatePolicyEpisode:
 # --- the training environment ------------------------------------------------------------
 
 
-class StatePolicyEnv(ResidualEnv):
+class StatePolicyEnv(TaskEnv):
     """ViViDex-SP's training environment: one trajectory, episodes from its start.
 
-    A :class:`~bench.policies.env.ResidualEnv` (its ``step``, scene cache and episode
-    metrics) over a :class:`StatePolicyEpisode`: ``reset`` puts the object at the task's start
-    pose with the evaluation's seeded start noise, runs steps 0…P of the primitive (the
-    pre-grasp phase, no decisions of the policy; they are part of the scored trace) and
-    returns the state before step P + 1.
+    :class:`~bench.policies.task_env.TaskEnv`'s step loop, scene cache and episode metrics
+    over a :class:`StatePolicyEpisode`: ``reset`` puts the object at the task's start pose with
+    the evaluation's seeded start noise, runs steps 0…P of the primitive (the pre-grasp phase,
+    no decisions of the policy; they are part of the scored trace) and returns the state before
+    step P + 1.
 
     Args:
         embodiment: Embodiment name.
@@ -371,8 +370,6 @@ class StatePolicyEnv(ResidualEnv):
         scene_config, eval_config: As the evaluation's.
         seed: Seeds the start noise.
     """
-
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(
         self,
@@ -385,28 +382,20 @@ class StatePolicyEnv(ResidualEnv):
         eval_config: EvalConfig,
         seed: int = 0,
     ):
-        # ResidualEnv.__init__ builds a DexH2R episode; this sets the same attributes instead.
-        self.embodiment = embodiment
-        self.tasks = [task]
-        self.config = config  # type: ignore[assignment]  # ResidualEnv.step reads hold_steps
-        self.scene_config = scene_config
-        self.eval_config = eval_config
-        self.criteria = eval_config.criteria
+        super().__init__(
+            embodiment, [task], scene_config, eval_config, hold_steps=config.hold_steps, seed=seed
+        )
+        self.config = config
         self.pregrasp = pregrasp
         self.reference_tips = reference_tips
-        self._rng = np.random.default_rng(seed)
-        self._scenes: dict[str, Scene] = {}
         self.unstable_episodes = 0
         scene = self._scene(task.demo.object_name)
-        self._episode = StatePolicyEpisode(task, scene, config, pregrasp, reference_tips)  # type: ignore[assignment]
-        self.observation_space = observation_space(self._episode.observation())
-        n = scene.index.num_joints
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self._start(StatePolicyEpisode(task, scene, config, pregrasp, reference_tips))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        gym.Env.reset(self, seed=seed)
+        super().reset(seed=seed)
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         task = self.tasks[0]
@@ -432,9 +421,7 @@ class StatePolicyEnv(ResidualEnv):
                     raise
                 continue
             break
-        self._episode = episode  # type: ignore[assignment]
-        self._trace = trace
-        self._returns: dict[str, float] = {}
+        self._begin(episode, trace)
         return episode.observation(), {}
 
 

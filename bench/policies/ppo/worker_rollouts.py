@@ -3,7 +3,7 @@
 SB3's PPO runs the policy in the training process and steps every env once per policy pass,
 so each of the n_steps steps of a rollout waits for the slowest env, and the env workers idle
 while the policy runs (``benchmarks/train_speed.py``). With ``PPOConfig.collection =
-"workers"`` each worker of a :class:`~bench.policies.vec_env.GroupedSubprocVecEnv` receives the
+"workers"`` each worker of a :class:`~bench.policies.ppo.vec_env.GroupedSubprocVecEnv` receives the
 policy once per rollout and runs all n_steps steps of its own envs, the policy included; the
 training process waits once per rollout, not once per step.
 
@@ -39,8 +39,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from bench.policies.normalizer import ObservationNormalizer
-from bench.policies.vec_env import GroupedSubprocVecEnv, WorkerGroup, step_env
+from bench.policies.ppo.normalizer import ObservationNormalizer
+from bench.policies.ppo.vec_env import GroupedSubprocVecEnv, WorkerGroup, step_env
 
 Normalize = Callable[[Mapping[str, np.ndarray]], dict[str, np.ndarray]]
 """A state's raw entries -> the normalised float32 entries the policy takes."""

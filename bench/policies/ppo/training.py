@@ -6,9 +6,9 @@ the observation normaliser's statistics, steps and accumulated wall time), ``cur
 row per PPO iteration: env steps, episodes finished, their mean SR_grasp and SR_follow,
 unstable episodes and each reward term's mean episode sum) and, at the end, ``policy.pt``,
 ``normalizer.json``, ``curves.png`` and ``summary.json``. A run interrupted after a checkpoint
-resumes from it. No file of a run is a pickle (:mod:`bench.policies.storage`).
+resumes from it. No file of a run is a pickle (:mod:`bench.policies.ppo.storage`).
 
-Environments run in parallel in ``fork`` worker processes (:mod:`bench.policies.vec_env`), the
+Environments run in parallel in ``fork`` worker processes (:mod:`bench.policies.ppo.vec_env`), the
 start method that works inside Hydra's joblib (loky) workers (``research/harness.md``).
 """
 
@@ -40,8 +40,8 @@ from tqdm import tqdm
 from bench.config import ConfigError, InvalidValue, require
 from bench.eval.metrics import curve_window
 from bench.fingerprint import code_fingerprint
-from bench.policies.normalizer import ObservationNormalizer
-from bench.policies.storage import (
+from bench.policies.ppo.normalizer import ObservationNormalizer
+from bench.policies.ppo.storage import (
     load_normalizer,
     load_policy_file,
     restore_training_state,
@@ -49,8 +49,8 @@ from bench.policies.storage import (
     save_policy,
     save_training_state,
 )
-from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv
-from bench.policies.worker_rollouts import ALGORITHMS
+from bench.policies.ppo.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv
+from bench.policies.ppo.worker_rollouts import ALGORITHMS
 from bench.provenance import code_commit, machine, now_utc
 from bench.scenes.table_top import SceneConfig
 
@@ -96,6 +96,7 @@ class TrainingPhysics:
 DEFAULTS_LEFT_OUT: dict[str, Any] = {
     "collection": "lockstep",
     "action_init": "orthogonal",
+    "critic_warmup_steps": 0,
     "physics": asdict(TrainingPhysics()),
 }
 """Settings added after runs were stored, left out of the keys at the value those runs used,
@@ -125,13 +126,13 @@ class PPOConfig:
             ``budget=paper``'s 1024 fit in a few.
         worker_kind: ``"processes"`` (fork workers, each stepping a fixed group of envs in
             turn) or ``"threads"`` (every env in the training process, a pool of threads
-            taking the next env to step) (:mod:`bench.policies.vec_env`). ``workers`` and
+            taking the next env to step) (:mod:`bench.policies.ppo.vec_env`). ``workers`` and
             ``worker_kind`` are speed only: the numbers do not depend on them, so they stay
             out of the run and cell keys (:data:`EXECUTION_FIELDS`).
         collection: Who runs the policy while collecting a rollout: ``"lockstep"`` (SB3's
             PPO: this process, one policy pass for all envs per step, every env waiting for
             the slowest) or ``"workers"`` (each worker process runs it on its own envs for the
-            whole rollout; processes only; :mod:`bench.policies.worker_rollouts`). The
+            whole rollout; processes only; :mod:`bench.policies.ppo.worker_rollouts`). The
             numbers differ between the two (not with the worker count), so ``"workers"`` is
             part of the keys; every stored run used ``"lockstep"``.
         n_steps: Steps per environment per iteration (the paper's horizon length, 32);
@@ -150,6 +151,11 @@ class PPOConfig:
             residual that accumulates turns the small orthogonal outputs into a drift of the
             joint targets: on LEAP test_seen (seed 0, 35 episodes) an untrained DexH2R policy
             grasped 14.3 %, a zero residual 28.6 %, Position's own value.
+        critic_warmup_steps: Env steps during which only the critic (and the shared encoders)
+            learn: the actor's output layer and log std are held, so that with
+            ``action_init="zero"`` the policy stays exactly its primitive while the value
+            function fits the returns. 0: none (PPO as usual). The first policy updates then
+            follow advantages of a fitted critic rather than of an untrained one.
         net_arch: Hidden sizes of the actor and critic MLPs after the encoders.
         checkpoint_every: Iterations between checkpoints.
         torch_threads: Threads torch uses for the gradient steps.
@@ -171,6 +177,7 @@ class PPOConfig:
     ent_coef: float = 0.0
     log_std_init: float = -3.0
     action_init: Literal["orthogonal", "zero"] = "orthogonal"
+    critic_warmup_steps: int = 0
     net_arch: tuple[int, ...] = (256, 128)
     checkpoint_every: int = 10
     torch_threads: int = 2
@@ -179,6 +186,12 @@ class PPOConfig:
     def __post_init__(self) -> None:
         for key in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs"):
             require(getattr(self, key) >= 1, key, getattr(self, key), "an integer >= 1")
+        require(
+            self.critic_warmup_steps >= 0,
+            "critic_warmup_steps",
+            self.critic_warmup_steps,
+            "an integer >= 0 (env steps)",
+        )
         for key in ("checkpoint_every", "torch_threads"):
             require(getattr(self, key) >= 1, key, getattr(self, key), "an integer >= 1")
         require(
@@ -362,6 +375,7 @@ class _Monitor(BaseCallback):
         return True
 
     def _on_rollout_end(self) -> None:
+        hold_actor(self.model.policy, self.num_timesteps <= self.config.critic_warmup_steps)
         iteration = len(self.rows) + 1
         row: dict[str, float] = {
             "iteration": iteration,
@@ -419,7 +433,7 @@ def make_vec_env(
     """``n_envs`` environments seeded ``seed, seed+1, …``: in this process when one (unless
     ``in_workers``), else on ``workers`` ``fork`` processes or threads (``worker_kind``; default:
     one per CPU core, at most ``n_envs``). The numbers depend on neither
-    (:mod:`bench.policies.vec_env`)."""
+    (:mod:`bench.policies.ppo.vec_env`)."""
     if worker_kind not in WORKER_KINDS:
         raise ValueError(f"unknown worker_kind '{worker_kind}'; valid: {', '.join(WORKER_KINDS)}")
     fns = [partial(make_env, seed + i) for i in range(n_envs)]
@@ -435,6 +449,13 @@ def normalized_env(venv: VecEnv, config: PPOConfig) -> VecNormalize:
     normalised by running statistics."""
     keys = [k for k in venv.observation_space.spaces if k not in UNNORMALIZED_KEYS]
     return VecNormalize(venv, norm_obs_keys=keys, gamma=config.gamma)
+
+
+def hold_actor(policy: MultiInputActorCriticPolicy, held: bool) -> None:
+    """Holds (or frees) the actor's output layer and log std for the next update: held, their
+    gradients are not computed and the optimiser leaves them as they are."""
+    for parameter in (*policy.action_net.parameters(), policy.log_std):
+        parameter.requires_grad_(not held)
 
 
 def new_model(

@@ -24,12 +24,12 @@ import numpy as np
 from bench.eval.task import Task
 from bench.objects import center_of_mass_offset
 from bench.objects.mesh import surface_points
-from bench.policies.observations import (
+from bench.policies.dexh2r.observations import (
     dexh2r_observation,
     hand_link_bodies,
     object_keypoint_track,
 )
-from bench.policies.rewards import RewardConfig, RewardState, reset_reason, reward_terms
+from bench.policies.dexh2r.rewards import RewardConfig, RewardState, reset_reason, reward_terms
 from bench.retargeters.position import scaled_targets
 from bench.scenes.table_top import Scene
 

@@ -20,6 +20,8 @@ import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
+from bench.policies.ppo.storage import EXTRACTORS
+
 ENCODER_SIZES: Mapping[str, tuple[int, ...]] = {
     "object_scale": (64,),
     "human_trajectory": (512, 256),
@@ -60,7 +62,7 @@ class DexH2RExtractor(BaseFeaturesExtractor):
     """Concatenated encoder features of a DexH2R state (a Dict observation).
 
     Args:
-        observation_space: The env's Dict space (entries of :mod:`bench.policies.observations`).
+        observation_space: The env's Dict space (entries of :mod:`bench.policies.dexh2r.observations`).
         point_clouds: (M, 1024, 3) surface clouds of the catalog objects, centred on their
             centres of mass, in catalog order.
     """
@@ -107,3 +109,6 @@ class DexH2RExtractor(BaseFeaturesExtractor):
             for key, encoder in self.encoders.items()
         ]
         return torch.cat(parts, dim=1)
+
+
+EXTRACTORS.register("DexH2RExtractor", DexH2RExtractor)  # stored DexH2R policies name it

@@ -16,7 +16,7 @@ ViViDex's values (methods.md §4): w_c 0.5, w_o 10, γ_o 50, β 0.1, w_l 2.5, l 
 γ_t 10, g 1 cm; an episode terminates when ‖c − ĉ‖ ≥ 0.25 m. ViViDex's lift bonus also
 requires that the object not touch the table; our scenes report robot contacts only, so the
 bonus goes without that condition. The exponents are linear in the errors (not squared), so
-the two exponential terms are :class:`~bench.policies.rewards.ExpTerm` with unit 1 called on
+the two exponential terms are :class:`~bench.policies.dexh2r.rewards.ExpTerm` with unit 1 called on
 the linear error.
 
 There is no pre-grasp-phase reward: up to P the Position-retargeting primitive drives the
@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bench.eval.metrics import geodesic_angle
-from bench.policies.rewards import ExpTerm
+from bench.policies.dexh2r.rewards import ExpTerm
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,11 +12,11 @@ from bench.embodiments import EMBODIMENTS
 from bench.errors import SimulationUnstableError
 from bench.eval.rollout import EvalConfig, run_episode
 from bench.human.pipeline import prepare_data
-from bench.policies import env as env_module
 from bench.policies.dexh2r import CATALOG, ResidualPolicyController, training_tasks
-from bench.policies.env import ResidualEnv, reference_table
-from bench.policies.residual import ResidualConfig, ResidualEpisode
-from bench.policies.rewards import RewardConfig
+from bench.policies.dexh2r import env as env_module
+from bench.policies.dexh2r.env import ResidualEnv, reference_table
+from bench.policies.dexh2r.residual import ResidualConfig, ResidualEpisode
+from bench.policies.dexh2r.rewards import RewardConfig
 from bench.scenes.table_top import Scene, make_scene
 from tests.eval import FAST_DATA, FAST_SCENE
 

@@ -6,7 +6,7 @@ import pytest
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
-from bench.policies.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv, env_groups
+from bench.policies.ppo.vec_env import GroupedSubprocVecEnv, ThreadedVecEnv, env_groups
 
 
 class CountingEnv(gym.Env):

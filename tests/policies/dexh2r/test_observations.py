@@ -9,14 +9,14 @@ from bench.embodiments import EMBODIMENTS
 from bench.eval.rollout import EvalConfig
 from bench.human.pipeline import prepare_data
 from bench.policies.dexh2r import CATALOG, training_tasks
-from bench.policies.env import ResidualEnv
-from bench.policies.observations import (
+from bench.policies.dexh2r.env import ResidualEnv
+from bench.policies.dexh2r.observations import (
     FUTURE_FRAMES,
     future_window,
     object_keypoint_track,
     observation_sizes,
 )
-from bench.policies.residual import ResidualConfig
+from bench.policies.dexh2r.residual import ResidualConfig
 from bench.scenes.table_top import make_scene
 from tests.eval import FAST_DATA, FAST_SCENE
 

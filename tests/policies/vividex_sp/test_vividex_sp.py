@@ -19,13 +19,7 @@ from bench.human.demonstration import Demonstration
 from bench.human.pipeline import prepare_data
 from bench.policies import POLICIES
 from bench.policies import vividex_sp as module
-from bench.policies.rewards import ExpTerm
-from bench.policies.vividex_rewards import (
-    MimicRewardConfig,
-    MimicState,
-    mimic_terms,
-    termination_reason,
-)
+from bench.policies.dexh2r.rewards import ExpTerm
 from bench.policies.vividex_sp import (
     StatePolicyEnv,
     StatePolicyEpisode,
@@ -37,6 +31,12 @@ from bench.policies.vividex_sp import (
     reference_fingertips,
     replay_pregrasp_step,
     select_trajectories,
+)
+from bench.policies.vividex_sp.rewards import (
+    MimicRewardConfig,
+    MimicState,
+    mimic_terms,
+    termination_reason,
 )
 from bench.results.store import ResultsStore
 from bench.retargeters.kinematics import RobotKinematics

@@ -20,7 +20,7 @@ bookkeeping). No pipes, no pickling, one copy of every scene. It returns what
 
 :meth:`GroupedSubprocVecEnv.run_in_workers` runs a function in every worker on its
 :class:`WorkerGroup` (its envs and their latest observations), such as a whole rollout of
-``collection="workers"`` (:mod:`bench.policies.worker_rollouts`).
+``collection="workers"`` (:mod:`bench.policies.ppo.worker_rollouts`).
 """
 
 from __future__ import annotations

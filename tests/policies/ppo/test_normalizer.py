@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.policies.normalizer import ObservationNormalizer
+from bench.policies.ppo.normalizer import ObservationNormalizer
 
 
 def test_normaliser_standardises_and_clips_every_entry_but_the_index():

@@ -31,12 +31,12 @@ from bench.human.pipeline import prepare_data
 from bench.objects import OBJECTS, center_of_mass_offset, surface_points
 from bench.paths import cache_dir, content_key, file_lock
 from bench.policies import POLICIES
-from bench.policies.env import ResidualEnv, reference_table
-from bench.policies.networks import DexH2RExtractor
-from bench.policies.observations import FUTURE_FRAMES
-from bench.policies.residual import ResidualConfig, ResidualEpisode
-from bench.policies.rewards import RewardConfig
-from bench.policies.training import (
+from bench.policies.dexh2r.env import ResidualEnv, reference_table
+from bench.policies.dexh2r.networks import DexH2RExtractor
+from bench.policies.dexh2r.observations import FUTURE_FRAMES
+from bench.policies.dexh2r.residual import ResidualConfig, ResidualEpisode
+from bench.policies.dexh2r.rewards import RewardConfig
+from bench.policies.ppo.training import (
     PPOConfig,
     TrainedPolicy,
     TrainingSummary,

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from bench.policies.rewards import (
+from bench.policies.dexh2r.rewards import (
     ExpTerm,
     RewardConfig,
     RewardState,

@@ -32,14 +32,12 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Combine
 from stable_baselines3.common.vec_env import VecNormalize
 
 from bench.errors import DataFormatError
-from bench.policies.networks import DexH2RExtractor
-from bench.policies.normalizer import ObservationNormalizer
+from bench.policies.ppo.normalizer import ObservationNormalizer
+from bench.registry import Registry
 
-EXTRACTORS: Mapping[str, type[BaseFeaturesExtractor]] = {
-    "CombinedExtractor": CombinedExtractor,
-    "DexH2RExtractor": DexH2RExtractor,
-}
-"""Features extractors a stored policy may name."""
+EXTRACTORS: Registry[type[BaseFeaturesExtractor]] = Registry("features extractor")
+"""Features extractors a stored policy may name (a method's module registers its own)."""
+EXTRACTORS.register("CombinedExtractor", CombinedExtractor)
 FORMAT = 1
 
 
@@ -56,7 +54,9 @@ def policy_blob(policy: MultiInputActorCriticPolicy) -> dict[str, Any]:
     """Everything needed to rebuild ``policy``: its spaces, settings and parameters."""
     extractor = policy.features_extractor_class.__name__
     if extractor not in EXTRACTORS:
-        raise ValueError(f"features extractor {extractor} is not in EXTRACTORS: {list(EXTRACTORS)}")
+        raise ValueError(
+            f"features extractor {extractor} is not in EXTRACTORS: {EXTRACTORS.names()}"
+        )
     kwargs = {
         k: torch.as_tensor(np.asarray(v)) if isinstance(v, np.ndarray) else v
         for k, v in policy.features_extractor_kwargs.items()
@@ -110,7 +110,7 @@ def load_policy_file(path: Path) -> MultiInputActorCriticPolicy:
         lr_schedule=lambda _: 0.0,
         net_arch=blob["net_arch"],
         log_std_init=blob["log_std_init"],
-        features_extractor_class=EXTRACTORS[extractor],
+        features_extractor_class=EXTRACTORS.get(extractor),
         features_extractor_kwargs=kwargs,
     )
     policy.load_state_dict(blob["state_dict"])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from bench.policies.networks import DexH2RExtractor, PointNetEncoder
+from bench.policies.dexh2r.networks import DexH2RExtractor, PointNetEncoder
 
 LEAP_SIZES = {
     "object_index": 1,

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 from omegaconf import OmegaConf
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -25,8 +26,8 @@ from bench.harness.cells import BudgetConfig, Cell, Setup, run_cell
 from bench.paths import CONF_DIR, cache_dir
 from bench.policies import dexh2r as dexh2r_module
 from bench.policies.dexh2r import DexH2RTraining
-from bench.policies.storage import load_normalizer, parameter_digest
-from bench.policies.training import (
+from bench.policies.ppo.storage import load_normalizer, load_policy_file, parameter_digest
+from bench.policies.ppo.training import (
     ObservationNormalizer,
     TrainingSummary,
     converged_iteration,
@@ -340,3 +341,28 @@ def test_summary_record_values_carry_the_trainings_provenance():
     legacy = replace(summary, commit="", fingerprint="", machine="", created="")
     assert "commit" not in legacy.record_values("run1", "dexh2r")
     assert legacy.record_values("run1", "dexh2r")["fingerprint"] == "unknown"  # cached before
+
+
+def test_a_critic_warm_up_holds_the_actor_then_frees_it(tmp_path):
+    zero = replace(TINY, action_init="zero")
+    held = train_tiny(tmp_path / "held", replace(zero, critic_warmup_steps=TINY.total_steps))
+    assert held.env_steps == TINY.total_steps
+    policy = load_policy_file(tmp_path / "held" / "policy.pt")
+    assert not policy.action_net.weight.any() and not policy.action_net.bias.any()
+    assert torch.equal(policy.log_std, torch.full_like(policy.log_std, TINY.log_std_init))
+    fresh = new_model(
+        VecNormalize(DummyVecEnv([partial(TinyEnv, 0)]), norm_obs_keys=["x"]),
+        zero,
+        seed=0,
+        policy_kwargs={},
+    )
+    assert not torch.equal(policy.value_net.weight, fresh.policy.value_net.weight)  # it learned
+    # held for the first half only: the actor learns in the second
+    train_tiny(tmp_path / "half", replace(zero, critic_warmup_steps=TINY.total_steps // 2))
+    assert load_policy_file(tmp_path / "half" / "policy.pt").action_net.weight.any()
+    assert "critic_warmup_steps" not in result_settings(asdict(zero))
+    with pytest.raises(
+        ConfigError,
+        match=r"critic_warmup_steps=-1 is not valid: expected an integer >= 0 \(env steps\)\.",
+    ):
+        replace(TINY, critic_warmup_steps=-1)
