@@ -5,7 +5,8 @@ rows for as ``<out>/<name>.tex`` (``--out``, default ``<repo>/paper_tables``), t
 report ``<out>/report.md`` against ``<repo>/paper_tables/paper_reported.csv`` and the figures
 (``--figures``, default ``<out>/figures``). Prints one line per file written and one per output
 skipped, with the reason. Exit status 0 when table_simulation was written, 1 otherwise (an
-empty or unreadable store, or no default-variant rows).
+empty or unreadable store, a cell stored twice under different keys, or no default-variant
+rows).
 """
 
 from __future__ import annotations
@@ -72,6 +73,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BenchError as exc:
         print(f"error: cannot read the results store {args.results}: {exc}", file=sys.stderr)
         return 1
+    clashes = clashing_cells(episodes)
+    if clashes:
+        print(
+            f"error: {len(clashes)} cell(s) of {args.results} are stored more than once under "
+            f"different keys, so their episodes would count twice: {'; '.join(clashes[:3])}"
+            f"{' ...' if len(clashes) > 3 else ''}. `python -m bench.verify --results-dir "
+            f"{args.results} --migrate` re-keys cells that only a legacy option moved; remove "
+            "the other copies you do not want.",
+            file=sys.stderr,
+        )
+        return 1
     episodes = with_currency(episodes, store)
     if episodes.empty:
         print(
@@ -129,6 +141,21 @@ def with_currency(episodes: pd.DataFrame, store: ResultsStore) -> pd.DataFrame:
             f"verified at this code ({fingerprint}); their rows are marked †"
         )
     return episodes.assign(current=episodes["cell"].map(current).astype(bool))
+
+
+IDENTITY = ("embodiment", "method", "split", "seed", "variant", "budget")
+"""What a table row counts a cell by: one cell per identity, or its episodes count twice."""
+
+
+def clashing_cells(episodes: pd.DataFrame) -> list[str]:
+    """``identity: key, key`` for every identity (:data:`IDENTITY`) held by several cells (one
+    computed with other settings, or stored before a key change and computed again)."""
+    keys = episodes.groupby(list(IDENTITY), sort=True)["cell"].unique()
+    return [
+        f"{' '.join(map(str, identity))}: {', '.join(sorted(cells))}"
+        for identity, cells in keys.items()
+        if len(cells) > 1
+    ]
 
 
 def with_switching_steps(episodes: pd.DataFrame, store: ResultsStore) -> pd.DataFrame:

@@ -13,12 +13,17 @@ are compared with the stored ones on every column but the timing and provenance 
   calibration or its embodiment changed): it can no longer be reused, and is not recomputed;
 - ``broken``: its config cannot be rebuilt, or the evaluation raised.
 
-Exit status 0 when every selected cell is verified, 1 otherwise, 2 for a bad command line.
+``--migrate`` recomputes nothing: it re-keys the cells whose key changed only because their
+stored method config holds an option no code reads any more (:data:`LEGACY_OPTIONS`), keeping
+their records and provenance, so that a store does not hold such a cell twice.
+
+Exit status 0 when every selected cell is verified (or ``--migrate`` ran), 1 otherwise, 2 for
+a bad command line.
 RL cells are recomputed from the policies in the bench cache (``--method rl``); a policy that
 is not cached is trained first, which takes hours at budget ``cpu``.
 
     python -m bench.verify [--results-dir results] [--method kinematic] [--embodiment NAME]
-                           [--limit N] [--workers N] [--dry-run]
+                           [--limit N] [--workers N] [--dry-run] [--migrate]
 """
 
 from __future__ import annotations
@@ -109,6 +114,30 @@ def _current_options(options: dict[str, Any]) -> dict[str, Any]:
     return {key: value for key, value in options.items() if key not in LEGACY_OPTIONS}
 
 
+def migrate_cell(store: ResultsStore, key: str) -> str | None:
+    """Re-keys cell ``key`` if only :data:`LEGACY_OPTIONS` moved it; returns its new key.
+
+    The cell's records, provenance and fingerprint are stored under the key the current code
+    gives its config without those options, and the old file is removed (only removed when the
+    store already holds the new key's cell, computed since). A cell moved by anything else (a
+    calibration, an embodiment) is left as it is: None.
+    """
+    config = store.cell_config(key)
+    options = config.get("method_config") or {}
+    if not any(name in options for name in LEGACY_OPTIONS):
+        return None
+    current = {**config, "method_config": _current_options(options)}
+    cell, setup = setup_from_record(config)
+    new_key = cell_key(cell_config(cell, setup))
+    if cell_key(current) != new_key:
+        return None
+    if not store.has_cell(new_key):
+        rows = store.load_cell(key).assign(cell=new_key).to_dict("records")
+        store.write_cell(new_key, rows, current, store.cell_fingerprint(key))
+    store.cell_path(key).unlink()
+    return new_key
+
+
 def compare_records(stored: pd.DataFrame, now: pd.DataFrame, limit: int = 10) -> list[str]:
     """The differences between two cells' records, one line each (at most ``limit``).
 
@@ -159,6 +188,22 @@ def verify_cell(store: ResultsStore, key: str, *, dry_run: bool = False) -> Cell
     return CellCheck(key, cell, "verified", [], wall)
 
 
+def migrate(store: ResultsStore, keys: Sequence[str]) -> int:
+    """``--migrate``: :func:`migrate_cell` over ``keys``, a line per re-keyed cell; exit 0."""
+    moved = 0
+    for key in keys:
+        try:
+            new_key = migrate_cell(store, key)
+        except BenchError as exc:
+            print(f"    {key}: not migrated ({exc})")
+            continue
+        if new_key is not None:
+            moved += 1
+            print(f"MIGRATED {key} -> {new_key}")
+    print(f"migrate: {moved} of {len(keys)} cells re-keyed ({', '.join(LEGACY_OPTIONS)} dropped)")
+    return 0
+
+
 def stored_cells(
     store: ResultsStore, methods: Sequence[str], embodiment: str | None
 ) -> list[tuple[str, str]]:
@@ -188,6 +233,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--dry-run", action="store_true", help="check keys and fingerprints, recompute nothing"
     )
+    parser.add_argument(
+        "--migrate",
+        action="store_true",
+        help="re-key the cells only a legacy option moved (their records kept), recompute nothing",
+    )
     args = parser.parse_args(argv)
     try:
         methods = resolve_methods(args.method.split(","))
@@ -205,6 +255,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if args.migrate:
+        return migrate(store, cells)
     fingerprint = code_fingerprint()
     workers = args.workers or os.cpu_count() or 1
     print(

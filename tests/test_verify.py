@@ -33,6 +33,35 @@ def test_a_cell_recomputed_exactly_is_verified(store_dir, capsys):
     assert "1 verified" in capsys.readouterr().out
 
 
+def test_a_cell_stored_with_a_legacy_target_is_reported_moved(store_dir, tmp_path, capsys):
+    # before the next test, which changes the stored cell's records
+    source = ResultsStore(store_dir)
+    (key,) = (path.stem for path in source.cells_dir.glob("*.parquet"))
+    config = source.cell_config(key)
+    config["method_config"] = {
+        "_target_": "bench.retargeters.position.PositionRetargeter",
+        **config["method_config"],
+    }
+    legacy = cell_key(config)
+    old = ResultsStore(tmp_path / "old")
+    old.write_cell(legacy, source.load_cell(key).to_dict("records"), config)
+    assert main(["--results-dir", str(tmp_path / "old")]) == 1
+    out = capsys.readouterr().out
+    assert f"MOVED    leap_ur5e position test_unseen seed 0 [{legacy}]" in out
+    assert f"the current code stores this cell as {key}" in out
+    # --migrate re-keys it with its records; then it verifies
+    assert main(["--results-dir", str(tmp_path / "old"), "--migrate"]) == 0
+    out = capsys.readouterr().out
+    assert f"MIGRATED {legacy} -> {key}" in out
+    assert "migrate: 1 of 1 cells re-keyed (_target_ dropped)" in out
+    assert not old.has_cell(legacy) and old.has_cell(key)
+    migrated = old.load_cell(key)
+    assert migrated.drop(columns="cell").equals(source.load_cell(key).drop(columns="cell"))
+    assert set(migrated["cell"]) == {key}
+    assert main(["--results-dir", str(tmp_path / "old")]) == 0
+    assert "verify: 1 cells: 1 verified" in capsys.readouterr().out
+
+
 def test_a_changed_record_is_listed_with_its_episode(store_dir, capsys):
     (path,) = cell_files(store_dir.parent)
     table = pq.read_table(path)
@@ -61,20 +90,3 @@ def test_compare_records_treats_nan_as_equal_and_names_the_column():
     b = a.assign(wall_s=[3.0, 4.0])
     assert compare_records(a, b) == []
     assert compare_records(a, b.assign(e_p=[float("nan"), 0.25])) == ["y: e_p 0.5 -> 0.25"]
-
-
-def test_a_cell_stored_with_a_legacy_target_is_reported_moved(store_dir, tmp_path, capsys):
-    source = ResultsStore(store_dir)
-    (key,) = (path.stem for path in source.cells_dir.glob("*.parquet"))
-    config = source.cell_config(key)
-    config["method_config"] = {
-        "_target_": "bench.retargeters.position.PositionRetargeter",
-        **config["method_config"],
-    }
-    legacy = cell_key(config)
-    old = ResultsStore(tmp_path / "old")
-    old.write_cell(legacy, source.load_cell(key).to_dict("records"), config)
-    assert main(["--results-dir", str(tmp_path / "old")]) == 1
-    out = capsys.readouterr().out
-    assert f"MOVED    leap_ur5e position test_unseen seed 0 [{legacy}]" in out
-    assert f"the current code stores this cell as {key}" in out

@@ -575,6 +575,24 @@ def test_configured_switching_steps_come_from_the_variant_files():
     assert configured_switching_step("no_aug") == 15  # a variant that leaves the step as it is
 
 
+def test_cli_refuses_a_cell_stored_twice_under_two_keys(tmp_path, capsys):
+    results = tmp_path / "results"
+    write_store(results, EPISODES)
+    key = "leap_ur5e-position-test_seen-default-cpu-0"
+    rows = pd.DataFrame(EPISODES)
+    twice = rows[rows["cell"] == key].assign(cell="an-older-key").to_dict("records")
+    ResultsStore(results).write_cell("an-older-key", twice, {"cell": "an-older-key"})
+    assert main(["--results", str(results), "--out", str(tmp_path / "out")]) == 1
+    assert capsys.readouterr().err == (
+        f"error: 1 cell(s) of {results} are stored more than once under different keys, so "
+        "their episodes would count twice: leap_ur5e position test_seen 0 default cpu: "
+        f"an-older-key, {key}. `python -m bench.verify --results-dir {results} --migrate` "
+        "re-keys cells that only a legacy option moved; remove the other copies you do not "
+        "want.\n"
+    )
+    assert not (tmp_path / "out").exists()
+
+
 def test_cli_names_a_dexh2r_cell_without_a_stored_switching_step(tmp_path, capsys):
     results = tmp_path / "results"
     write_store(results, EPISODES)
