@@ -165,10 +165,17 @@ def learned_methods_built_aside(
 
 
 def build_methods(cells: Sequence[Cell], setup: Setup, object_name: str) -> None:
-    """Builds each cell's method once for ``object_name``, which fills its caches."""
+    """Builds each cell's method once for ``object_name``, which fills its caches.
+
+    Its scene collides by convex hulls: a learned map depends on the robot, not on the object's
+    collision geometry (GeoRT's cache key has no scene), so the object's decomposition is left
+    to the process that films it. A method whose cache did depend on it would train a second
+    entry here, not change a number.
+    """
     prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
+    aside = replace(setup, scene=replace(setup.scene, collision="hull"))
     for cell in cells:
-        object_run(cell, setup, object_name, prepared)
+        object_run(cell, aside, object_name, prepared)
 
 
 def make_gallery(folder: Path, overrides: Sequence[str], episodes: int = 2) -> list[Path]:
