@@ -96,6 +96,13 @@ class TaskEnv(gym.Env):
             )
         return self._scenes[name]
 
+    def _reseed(self, seed: int | None) -> None:
+        """The start of every reset: Gymnasium's seeding, and the env's generator anew from
+        ``seed`` when one is given."""
+        gym.Env.reset(self, seed=seed)
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+
     def _start(self, episode: TaskEpisode) -> None:
         """Makes ``episode`` the env's first one: its state and action spaces."""
         self.observation_space = observation_space(episode.observation())

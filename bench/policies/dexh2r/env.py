@@ -20,10 +20,8 @@ from bench.errors import SimulationUnstableError
 from bench.eval.rollout import EvalConfig, perturbed_pose
 from bench.eval.task import Task
 from bench.policies.dexh2r.residual import ResidualConfig, ResidualEpisode, reference_fingertips
-from bench.policies.task_env import TaskEnv, observation_space
+from bench.policies.task_env import TaskEnv
 from bench.scenes.table_top import Scene, SceneConfig
-
-__all__ = ["ResidualEnv", "observation_space", "reference_table", "task_reference"]
 
 log = logging.getLogger(__name__)
 
@@ -82,9 +80,7 @@ class ResidualEnv(TaskEnv):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        super().reset(seed=seed)
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
+        self._reseed(seed)
         index = int(self._rng.integers(len(self.tasks)))
         task = self.tasks[index]
         scene = self._scene(task.demo.object_name)

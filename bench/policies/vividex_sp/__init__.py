@@ -395,9 +395,7 @@ class StatePolicyEnv(TaskEnv):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        super().reset(seed=seed)
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
+        self._reseed(seed)
         task = self.tasks[0]
         scene = self._scene(task.demo.object_name)
         for attempt in range(PREGRASP_RETRIES):
