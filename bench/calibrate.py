@@ -22,19 +22,18 @@ from omegaconf import DictConfig  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from bench.config import dataclass_from_cfg  # noqa: E402
-from bench.embodiments import EMBODIMENTS  # noqa: E402
 from bench.embodiments.calibration import (  # noqa: E402
     PalmCorrespondence,
     calibration_path,
     save_calibration,
 )
+from bench.embodiments.config import embodiment_from_cfg  # noqa: E402
 from bench.embodiments.menagerie import export_menagerie_root  # noqa: E402
 from bench.errors import BenchError  # noqa: E402
 from bench.eval.calibration import (  # noqa: E402
     PalmResiduals,
     angles,
-    correspondence_from,
-    palm_residuals,
+    fit_calibration,
     rotation_mean,
     training_demonstrations,
 )
@@ -114,7 +113,7 @@ def plot_residuals(residuals: PalmResiduals, name: str, path: Path) -> Path:
 def run(cfg: DictConfig) -> int:
     """Fits and writes the calibration described by ``cfg``; returns the exit status."""
     try:
-        spec = EMBODIMENTS.get(str(cfg.embodiment.name))
+        spec = embodiment_from_cfg(cfg.embodiment)
         export_menagerie_root(cfg.embodiment.get("menagerie_root"))
         data = replace(dataclass_from_cfg(DataConfig, cfg.data, "data"), augment=False)
         scene = dataclass_from_cfg(SceneConfig, cfg.scene, "scene")
@@ -122,20 +121,22 @@ def run(cfg: DictConfig) -> int:
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise BenchError(f"demos must be an integer >= 1, got {count!r}")
         prepared = prepare_data(spec.name, data)
-        demos = training_demonstrations(prepared, count)
-        bar = tqdm(total=len(demos), desc=f"calibrating {spec.name}", unit="demo", file=sys.stderr)
-        residuals = palm_residuals(spec.name, demos, scene, progress=lambda _: bar.update())
+        demos = len(training_demonstrations(prepared, count))
+        bar = tqdm(total=demos, desc=f"calibrating {spec.name}", unit="demo", file=sys.stderr)
+        calibration, residuals = fit_calibration(
+            spec,
+            prepared,
+            scene,
+            count,
+            progress=lambda _: bar.update(),
+            data_source=data.source,
+            commit=code_commit(),
+            created=now_utc(),
+        )
         bar.close()
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    calibration = correspondence_from(
-        residuals,
-        spec.name,
-        data_source=data.source,
-        commit=code_commit(),
-        created=now_utc(),
-    )
     path = Path(cfg.out) if cfg.out else calibration_path(spec)
     save_calibration(calibration, path)
     out_dir = Path(HydraConfig.get().runtime.output_dir)

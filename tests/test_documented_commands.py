@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from bench.embodiments import EMBODIMENTS
 from bench.harness.job import compose_job, plan_cells, setup_from_cfg
 
 ROOT = Path(__file__).parents[1]
@@ -69,10 +70,15 @@ def test_a_documented_job_composes_and_plans(where: str, argv: list[str]) -> Non
         pytest.skip("--help runs no job (the module check covers it)")
     if any(name in a for a in overrides for name in PLUGIN_METHODS):
         pytest.skip("names the example plugin (tests/retargeters/test_plugin_example.py runs it)")
-    for job in expanded(overrides):
-        cfg = compose_job(job)
-        assert plan_cells(cfg), where
-        setup_from_cfg(cfg)
+    registered = dict(EMBODIMENTS._entries)
+    try:
+        for job in expanded(overrides):
+            cfg = compose_job(job)
+            assert plan_cells(cfg), where
+            setup_from_cfg(cfg)
+    finally:  # an example's YAML embodiment is registered by its job, for that job only
+        EMBODIMENTS._entries.clear()
+        EMBODIMENTS._entries.update(registered)
 
 
 @pytest.mark.slow

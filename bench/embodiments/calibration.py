@@ -27,6 +27,7 @@ import numpy as np
 
 from bench.embodiments.spec import EmbodimentSpec
 from bench.errors import CalibrationError
+from bench.paths import cache_dir, content_key
 
 CALIBRATION_DIR = Path(__file__).resolve().parent / "calibrations"
 """Where the built-in embodiments' calibrations live."""
@@ -67,10 +68,15 @@ class PalmCorrespondence:
 
 
 def calibration_path(spec: EmbodimentSpec) -> Path:
-    """The calibration file of ``spec``: ``spec.calibration`` or the built-in folder's."""
+    """The calibration file of ``spec``: ``spec.calibration``, else the built-in folder's, else
+    (an embodiment without either, e.g. a user's YAML) its fit cached by the spec's content,
+    ``<cache>/calibrations/<name>-<key>.json`` (written by the first job that needs it)."""
     if spec.calibration is not None:
         return Path(spec.calibration).expanduser()
-    return CALIBRATION_DIR / f"{spec.name}.json"
+    builtin = CALIBRATION_DIR / f"{spec.name}.json"
+    if builtin.is_file():
+        return builtin
+    return cache_dir() / "calibrations" / f"{spec.name}-{content_key(repr(spec))}.json"
 
 
 def _fix(name: str) -> str:

@@ -11,15 +11,19 @@ hand controllers compensate gravity).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from bench.config import ConfigError
 from bench.embodiments.menagerie import model_file
 from bench.embodiments.spec import EmbodimentSpec
+from bench.errors import MissingAssetError
 
 ARM_PREFIX = "arm/"
+PLURALS = {"body": "bodies", "site": "sites"}
 HAND_PREFIX = "arm/hand/"
 
 
@@ -39,17 +43,21 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def build_robot(spec: EmbodimentSpec, menagerie_root: str | None = None) -> mjcf.RootElement:
     """The arm MJCF with the hand attached at the flange through ``spec.mount_*``."""
     arm = mjcf.from_path(
-        str(model_file(spec.arm_robot, spec.arm_file, menagerie_root)), escape_separators=True
+        str(_model_path(spec.arm_robot, spec.arm_file, menagerie_root, "arm")),
+        escape_separators=True,
     )
     hand = mjcf.from_path(
-        str(model_file(spec.hand_robot, spec.hand_file, menagerie_root)), escape_separators=True
+        str(_model_path(spec.hand_robot, spec.hand_file, menagerie_root, "hand")),
+        escape_separators=True,
     )
     arm.model, hand.model = "arm", "hand"
     _clear_options(arm)
     _clear_options(hand)
 
-    for finger in spec.fingers:
-        hand.find("body", finger.tip_body).add(
+    hand_file = f"{spec.hand_robot or '.'}/{spec.hand_file}"
+    for i, finger in enumerate(spec.fingers):
+        field_of = f"embodiment.fingers[{i}]"
+        _named(hand, "body", finger.tip_body, f"{field_of}.tip_body", hand_file).add(
             "site",
             name=f"kp_{finger.name}_tip",
             pos=finger.tip_offset,
@@ -57,7 +65,7 @@ def build_robot(spec: EmbodimentSpec, menagerie_root: str | None = None) -> mjcf
             rgba=[1, 0, 0, 1],
             group=4,
         )
-        hand.find("body", finger.middle_body).add(
+        _named(hand, "body", finger.middle_body, f"{field_of}.middle_body", hand_file).add(
             "site",
             name=f"kp_{finger.name}_middle",
             pos=[0, 0, 0],
@@ -65,14 +73,19 @@ def build_robot(spec: EmbodimentSpec, menagerie_root: str | None = None) -> mjcf
             rgba=[0, 0, 1, 1],
             group=4,
         )
-    hand.find("body", spec.palm_body).add(
+        for body in finger.contact_bodies:
+            _named(hand, "body", body, f"{field_of}.contact_bodies", hand_file)
+    _named(hand, "body", spec.palm_body, "embodiment.palm_body", hand_file).add(
         "site", name="palm_center", pos=spec.palm_offset, quat=spec.palm_quat, size=[0.006], group=4
     )
 
+    arm_file = f"{spec.arm_robot or '.'}/{spec.arm_file}"
     if spec.flange_site_pose is not None:
         body, pos, quat = spec.flange_site_pose
-        arm.find("body", body).add("site", name=spec.flange_site, pos=pos, quat=quat)
-    flange = arm.find("site", spec.flange_site)
+        _named(arm, "body", body, "embodiment.flange_site_pose", arm_file).add(
+            "site", name=spec.flange_site, pos=pos, quat=quat
+        )
+    flange = _named(arm, "site", spec.flange_site, "embodiment.flange_site", arm_file)
     flange_pos = np.asarray(flange.pos if flange.pos is not None else np.zeros(3), float)
     flange_quat = np.asarray(flange.quat if flange.quat is not None else [1, 0, 0, 0], float)
     flange_quat = flange_quat / np.linalg.norm(flange_quat)
@@ -95,6 +108,24 @@ def build_robot(spec: EmbodimentSpec, menagerie_root: str | None = None) -> mjcf
     return arm
 
 
+def _model_path(robot: str | None, file: str, root: str | None, part: str) -> Path:
+    """The MJCF of the ``part`` (arm, hand): Menagerie's ``<robot>/<file>``, or ``file`` itself
+    when ``robot`` is None.
+
+    Raises:
+        MissingAssetError: the file does not exist (naming ``embodiment.<part>_file``).
+    """
+    if robot is not None:
+        return model_file(robot, file, root)
+    path = Path(file).expanduser()
+    if not path.is_file():
+        raise MissingAssetError(
+            f"embodiment.{part}_file={file!r}: no such MJCF file ({path.resolve()}). Give a path "
+            f"to the {part}'s XML, or embodiment.{part}_robot (a MuJoCo Menagerie folder)."
+        )
+    return path
+
+
 def compile_with_gravcomp(root: mjcf.RootElement) -> mujoco.MjModel:
     """Compiles a PyMJCF root, with ``gravcomp=1`` on every robot (``arm/``) body."""
     spec = mujoco.MjSpec.from_string(root.to_xml_string(), assets=root.get_assets())
@@ -107,8 +138,29 @@ def compile_with_gravcomp(root: mjcf.RootElement) -> mujoco.MjModel:
 def _find_body(arm: mjcf.RootElement, name: str) -> mjcf.Element:
     body = arm.find("body", name) or arm.find("body", f"hand/{name}")
     if body is None:
-        raise ValueError(f"collision exclude names unknown body '{name}'")
+        bodies = [b.full_identifier for b in arm.find_all("body")]
+        raise ConfigError(
+            f"embodiment.collision_excludes names unknown body {name!r}; the robot's bodies: "
+            f"{', '.join(bodies)}."
+        )
     return body
+
+
+def _named(model: mjcf.RootElement, kind: str, name: str, field: str, source: str) -> mjcf.Element:
+    """Element ``name`` of ``kind`` (body, site) in ``model``.
+
+    Raises:
+        ConfigError: ``model`` has no such element; names the config ``field`` and lists the
+            model's elements of that kind.
+    """
+    element = model.find(kind, name)
+    if element is None:
+        names = [e.name for e in model.find_all(kind) if e.name]
+        raise ConfigError(
+            f"{field}={name!r}: {source} has no {kind} {name!r}. Its {PLURALS[kind]}: "
+            f"{', '.join(names) or 'none'}."
+        )
+    return element
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ class FingerSpec:
 
 @dataclass(frozen=True, kw_only=True)
 class EmbodimentSpec:
-    """A right dexterous hand on an arm, placed beside the table.
+    """A dexterous hand on an arm, placed beside the table.
 
     Frames: the table frame has z up and its origin on the table top; the arm base sits
     at ``base_pos`` (on a pedestal above the table top, which physics.md found necessary
@@ -55,13 +55,15 @@ class EmbodimentSpec:
 
     Attributes:
         name: Registry name.
-        arm_robot, arm_file: Menagerie folder and XML of the arm.
-        hand_robot, hand_file: Menagerie folder and XML of the right hand.
+        arm_robot, arm_file: Menagerie folder and XML of the arm; a robot of None makes the file
+            an MJCF path of its own (absolute, or from the current directory).
+        hand_robot, hand_file: Menagerie folder and XML of the hand, likewise.
         flange_site: Arm site the hand is mounted at (created if ``flange_site_pose`` is set).
         flange_site_pose: (body, pos, wxyz quat) of a flange site to create when the arm has none.
         mount_pos, mount_quat: Hand root pose in the flange-site frame (the mount transform).
         base_pos, base_quat: Arm base pose in the table frame.
-        home_arm: Arm joint angles of the home keyframe (hand above the table).
+        home_arm: Arm joint angles of the home keyframe (hand above the table); None: found by
+            IK when the embodiment is registered (:func:`bench.embodiments.home.with_home`).
         home_hand: Hand joint angles of the home keyframe (open hand); zeros if None.
         fingers: Fingers, thumb first.
         palm_body, palm_offset, palm_quat: Body and pose of the palm-centre site used by IK,
@@ -69,7 +71,8 @@ class EmbodimentSpec:
             the thumb, z = wrist to fingertips.
         alpha: Robot/human hand scale of the paper (1.6 LEAP and Allegro, 1.2 Shadow).
         fingertip_span: Largest fingertip-to-fingertip distance at the home (open) hand, measured
-            on the composed model (m); alpha itself follows the paper's standard values.
+            on the composed model (m), for the record (None: not measured); alpha itself
+            follows the paper's standard values.
         arm_velocity_limits: Per arm joint velocity limit (rad/s), from the manufacturer.
         hand_velocity_limit: Velocity limit of every hand joint (rad/s).
         object_xy: Default object position on the table (table frame, m).
@@ -91,21 +94,21 @@ class EmbodimentSpec:
     """
 
     name: str
-    arm_robot: str
+    arm_robot: str | None
     arm_file: str
-    hand_robot: str
+    hand_robot: str | None
     hand_file: str
     flange_site: str
     mount_pos: tuple[float, float, float]
     mount_quat: tuple[float, float, float, float]
     base_pos: tuple[float, float, float]
-    home_arm: tuple[float, ...]
+    home_arm: tuple[float, ...] | None = None
     fingers: tuple[FingerSpec, ...]
     palm_body: str
     palm_offset: tuple[float, float, float]
     palm_quat: tuple[float, float, float, float]
     alpha: float
-    fingertip_span: float
+    fingertip_span: float | None = None
     arm_velocity_limits: tuple[float, ...]
     hand_velocity_limit: float
     object_xy: tuple[float, float]

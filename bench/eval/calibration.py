@@ -29,7 +29,7 @@ the demonstrations used are recorded, and a demonstration id of a test split is 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from itertools import groupby
 from typing import Any
@@ -38,6 +38,7 @@ import mujoco
 import numpy as np
 
 from bench.embodiments.calibration import PalmCorrespondence
+from bench.embodiments.spec import EmbodimentSpec
 from bench.errors import CalibrationError
 from bench.eval.task import build_task
 from bench.human.demonstration import Demonstration
@@ -178,3 +179,18 @@ def correspondence_from(
         quat=tuple(float(v) for v in quat.round(12)),  # type: ignore[arg-type]
         fit=stats,
     )
+
+
+def fit_calibration(
+    spec: EmbodimentSpec,
+    prepared: PreparedData,
+    scene: SceneConfig,
+    count: int = DEFAULT_DEMOS,
+    progress: Callable[[Demonstration], None] | None = None,
+    **fit: Any,
+) -> tuple[PalmCorrespondence, PalmResiduals]:
+    """The calibration of ``spec`` fitted on ``count`` train demonstrations of ``prepared``
+    (:func:`training_demonstrations`), and its residuals; ``fit`` goes to its provenance."""
+    demos = training_demonstrations(prepared, count)
+    residuals = palm_residuals(spec.name, demos, scene, progress=progress)
+    return correspondence_from(residuals, spec.name, **fit), residuals

@@ -13,7 +13,7 @@ import os
 import time
 import traceback
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -22,8 +22,16 @@ from omegaconf import DictConfig, OmegaConf
 
 from bench.config import ConfigError, dataclass_from_cfg, expand_selection
 from bench.embodiments import EMBODIMENTS
-from bench.embodiments.calibration import load_calibration
+from bench.embodiments.calibration import (
+    PalmCorrespondence,
+    calibration_path,
+    load_calibration,
+    save_calibration,
+)
+from bench.embodiments.config import embodiment_from_cfg
+from bench.embodiments.spec import EmbodimentSpec
 from bench.errors import BenchError, DataFormatError
+from bench.eval.calibration import fit_calibration
 from bench.eval.rollout import EvalConfig
 from bench.fingerprint import code_fingerprint
 from bench.harness.cells import SPLIT_SETS, SPLITS, BudgetConfig, Cell, Setup, cell_config, run_cell
@@ -35,9 +43,9 @@ from bench.harness.methods import (
     method_configs,
     resolve_methods,
 )
-from bench.human.pipeline import DataConfig
-from bench.paths import CONF_DIR, REPO_ROOT
-from bench.provenance import code_commit
+from bench.human.pipeline import DataConfig, prepare_data
+from bench.paths import CONF_DIR, REPO_ROOT, file_lock
+from bench.provenance import code_commit, now_utc
 from bench.results.stats import metric_means
 from bench.results.store import ResultsStore, cell_key
 from bench.scenes.table_top import SceneConfig
@@ -113,10 +121,6 @@ TOP_LEVEL_KEYS = (
 """The keys of a job config (``conf/config.yaml``); ``+sweep`` and ``+ablation`` set some of them."""
 
 
-EMBODIMENT_KEYS = ("name", "menagerie_root")
-"""The keys of ``conf/embodiment/<name>.yaml``."""
-
-
 def check_top_level(cfg: DictConfig) -> None:
     """Rejects unknown top-level keys (``+foo=bar``) and ill-typed job keys.
 
@@ -145,12 +149,7 @@ def check_top_level(cfg: DictConfig) -> None:
     for key in ("sweep_name", "results_dir", "variant"):
         if not isinstance(cfg.get(key), str) or not cfg.get(key):
             raise ConfigError(f"{key}={cfg.get(key)!r} is not valid: expected a non-empty string.")
-    extra = sorted(set(cfg.embodiment.keys()) - set(EMBODIMENT_KEYS))
-    if extra:
-        raise ConfigError(
-            f"Unknown key(s) embodiment.{', embodiment.'.join(extra)}. "
-            f"Valid embodiment keys: {', '.join(EMBODIMENT_KEYS)}."
-        )
+    embodiment_from_cfg(cfg.embodiment)  # its fields checked; a new one registered
     root = cfg.embodiment.get("menagerie_root")
     if root is not None and not isinstance(root, str):
         raise ConfigError(
@@ -159,12 +158,39 @@ def check_top_level(cfg: DictConfig) -> None:
     logger_config(cfg.get("logger"))
 
 
+def calibrated(spec: EmbodimentSpec, cfg: DictConfig) -> PalmCorrespondence:
+    """The palm calibration of ``spec``; one that has no calibration file and none cached (a
+    new embodiment's YAML) is fitted now, as ``python -m bench.calibrate`` would fit it on the
+    job's data and scene (train split only), and cached (:func:`calibration_path`).
+
+    Raises:
+        CalibrationError: a calibration file is malformed, or the fit has no train data.
+    """
+    path = calibration_path(spec)
+    if path.is_file() or spec.calibration is not None:
+        return load_calibration(spec)
+    with file_lock(path.with_suffix(".lock")):
+        if not path.is_file():
+            log.info("%s has no palm calibration: fitting it (cached at %s)", spec.name, path)
+            data = replace(dataclass_from_cfg(DataConfig, cfg.data, "data"), augment=False)
+            calibration, _ = fit_calibration(
+                spec,
+                prepare_data(spec.name, data),
+                dataclass_from_cfg(SceneConfig, cfg.scene, "scene"),
+                data_source=data.source,
+                commit=code_commit(),
+                created=now_utc(),
+            )
+            save_calibration(calibration, path)
+    return load_calibration(spec)
+
+
 def plan_cells(cfg: DictConfig) -> list[Cell]:
     """The cells of a job config, every key and name checked (ConfigError, UnknownNameError) and
     the embodiment's palm calibration loaded (CalibrationError), before any cell runs."""
     check_top_level(cfg)
     embodiment = str(cfg.embodiment.name)
-    load_calibration(EMBODIMENTS.get(embodiment))
+    calibrated(EMBODIMENTS.get(embodiment), cfg)
     methods = resolve_methods(_plain(cfg.method))
     splits = resolve_splits(_plain(cfg.split))
     if not methods:

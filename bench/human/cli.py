@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from bench.config import dataclass_from_cfg
-from bench.embodiments import EMBODIMENTS
+from bench.embodiments.config import embodiment_from_cfg
 from bench.errors import BenchError
 from bench.human.augmentation import plot_distribution
 from bench.human.pipeline import DataConfig, prepare_data
@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 def run(cfg: DictConfig) -> int:
     """Prepares the data described by ``cfg``; returns the exit status."""
     try:
-        spec = EMBODIMENTS.get(str(cfg.embodiment.name))
+        spec = embodiment_from_cfg(cfg.embodiment)
         OBJECT_SETS.get(str(cfg.objects))
         config = dataclass_from_cfg(DataConfig, cfg.data, "data")
         with logging_redirect_tqdm():

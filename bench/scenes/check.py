@@ -30,7 +30,7 @@ from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from bench.config import dataclass_from_cfg
-from bench.embodiments import EMBODIMENTS
+from bench.embodiments.config import embodiment_from_cfg
 from bench.embodiments.menagerie import export_menagerie_root
 from bench.errors import BenchError
 from bench.objects import OBJECT_SETS, object_spec
@@ -150,8 +150,8 @@ def format_table(rows: list[CheckRow]) -> str:
 def run_scene_check(cfg: DictConfig) -> int:
     """Runs the scene check described by ``cfg``; returns the exit status (0, 1 or 2)."""
     try:
-        embodiment = str(cfg.embodiment.name)
-        spec = EMBODIMENTS.get(embodiment)
+        spec = embodiment_from_cfg(cfg.embodiment)
+        embodiment = spec.name
         set_name = str(cfg.objects.name)
         objects = OBJECT_SETS.get(set_name)
         for name in objects:

@@ -176,18 +176,32 @@ def test_the_correspondence_inverts_the_mean_palm_offset() -> None:
     assert json.loads(c.to_json())["fit"]["demos"] == 2
 
 
-def test_a_job_without_its_calibration_stops_before_any_cell(tmp_path: Path, monkeypatch) -> None:
+def test_a_job_without_a_calibration_file_fits_it_on_train_data_and_caches_it(
+    tmp_path: Path, monkeypatch
+) -> None:
     from hydra import compose, initialize_config_dir
 
     from bench.embodiments import calibration as calibration_module
-    from bench.harness.job import plan_cells
+    from bench.harness import job
     from bench.paths import CONF_DIR
 
+    committed = load_calibration(EMBODIMENTS.get("leap_ur5e"))
     monkeypatch.setattr(calibration_module, "CALIBRATION_DIR", tmp_path)
+    monkeypatch.setattr(calibration_module, "cache_dir", lambda: tmp_path / "cache")
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=["method=position"])
-    with pytest.raises(CalibrationError) as error:
-        plan_cells(cfg)
-    assert str(error.value) == (
-        f"{tmp_path / 'leap_ur5e.json'}: no palm calibration for embodiment 'leap_ur5e'; {FIX}"
-    )
+    spec = EMBODIMENTS.get("leap_ur5e")
+    path = calibration_path(spec)
+    assert path.parent == tmp_path / "cache" / "calibrations" and not path.exists()
+    job.plan_cells(cfg)
+    fitted = load_calibration(spec)
+    assert path.is_file() and fitted.fit["demos"] == 60
+    # the same fit as `python -m bench.calibrate` made for the committed file
+    np.testing.assert_allclose(fitted.position, committed.position, atol=1e-9)
+    np.testing.assert_allclose(fitted.quat, committed.quat, atol=1e-9)
+
+    def fail(*args, **kwargs):
+        raise AssertionError("fitted again instead of reading the cache")
+
+    monkeypatch.setattr(job, "fit_calibration", fail)
+    job.plan_cells(cfg)

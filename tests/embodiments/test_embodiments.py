@@ -8,6 +8,7 @@ even when the test passes, so a run gives the table the physics notes need.
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterator
 
 import mujoco
 import numpy as np
@@ -22,7 +23,11 @@ from bench.registry import Registry
 from bench.scenes import SceneConfig, make_scene
 from bench.scenes.table_top import Scene
 
+from . import example_embodiments, registered
+
 NAMES = EMBODIMENTS.names()
+EXAMPLES = {path.stem: path for path in example_embodiments()}
+"""The examples' YAML embodiments (``examples/*/conf/embodiment/``), tested like the built-ins."""
 OBJECT = "061_foam_brick"
 
 # What the paper and the issue fix for the three built-in embodiments. Plugins only get the
@@ -55,18 +60,20 @@ STEP_CHOICES = (
 HINGE, SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
 
 
-@pytest.fixture(scope="module", params=NAMES)
-def scene(request) -> Scene:
+@pytest.fixture(scope="module", params=[*NAMES, *EXAMPLES])
+def scene(request) -> Iterator[Scene]:
     """The embodiment's scene at the 10 Hz control rate."""
-    return make_scene(request.param, OBJECT, config=SceneConfig(collision="hull"))
+    with registered(EXAMPLES.get(request.param)):
+        yield make_scene(request.param, OBJECT, config=SceneConfig(collision="hull"))
 
 
-@pytest.fixture(scope="module", params=NAMES)
-def fine_scene(request) -> Scene:
+@pytest.fixture(scope="module", params=[*NAMES, *EXAMPLES])
+def fine_scene(request) -> Iterator[Scene]:
     """The same scene with one physics step per control step, to time step responses at 2 ms."""
     timestep = SceneConfig().timestep
     config = SceneConfig(collision="hull", control_dt=timestep)
-    return make_scene(request.param, OBJECT, config=config)
+    with registered(EXAMPLES.get(request.param)):
+        yield make_scene(request.param, OBJECT, config=config)
 
 
 @functools.cache
@@ -331,7 +338,9 @@ def test_unknown_embodiment_lists_valid_names():
     assert str(info.value) == expected
 
 
-def test_builtin_names_are_exact():
+def test_builtin_names_are_exact(monkeypatch):
+    for name in EXAMPLES:  # registered while a scene fixture of theirs is alive
+        monkeypatch.delitem(EMBODIMENTS._entries, name, raising=False)
     if set(NAMES) == set(EXPECTED):  # no plugin installed: the full message is known verbatim
         with pytest.raises(UnknownNameError) as info:
             EMBODIMENTS.get("shadow")
