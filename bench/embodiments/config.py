@@ -14,7 +14,7 @@ written in Python.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import MISSING, fields
+from dataclasses import MISSING, fields, replace
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
 
@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from bench.config import ConfigError, describe, matches
 from bench.embodiments.spec import FINGER_ORDER, EmbodimentSpec, FingerSpec
+from bench.errors import UnknownNameError
 
 JOB_KEYS = ("menagerie_root",)
 """Keys of an embodiment's YAML that configure the job, not the embodiment."""
@@ -132,12 +133,14 @@ def embodiment_from_cfg(node: DictConfig | Mapping[str, Any]) -> EmbodimentSpec:
     A node that only names an embodiment (``name`` and :data:`JOB_KEYS`) is looked up; one
     that describes it (a user's YAML) must match the registered embodiment of that name, if
     any, field for field: a changed hand is another embodiment and needs a name of its own
-    (its cells, data and caches are keyed by its spec).
+    (its cells, data and caches are keyed by its spec). A new name on a registered
+    embodiment's fields (``embodiment.name=foo``) is an unknown name, not a new hand.
 
     Raises:
         ConfigError: a field is invalid (:func:`spec_from_mapping`) or differs from the
             registered embodiment of the same name.
-        UnknownNameError: the node only names an embodiment, which is not registered.
+        UnknownNameError: the node only names an embodiment, which is not registered, or
+            gives a registered embodiment another name.
     """
     from bench.embodiments import EMBODIMENTS
     from bench.embodiments.home import refuse_home_in_collision, with_home
@@ -151,6 +154,9 @@ def embodiment_from_cfg(node: DictConfig | Mapping[str, Any]) -> EmbodimentSpec:
         return EMBODIMENTS.get(name)
     spec = spec_from_mapping(values)
     if name not in EMBODIMENTS:
+        renamed = [n for n in EMBODIMENTS.names() if replace(EMBODIMENTS.get(n), name=name) == spec]
+        if renamed:  # `embodiment.name=foo`: a typo of a name, not a new hand
+            raise UnknownNameError("embodiment", name, EMBODIMENTS.names())
         root = values.get("menagerie_root")
         if spec.home_arm is not None:
             refuse_home_in_collision(spec, root)

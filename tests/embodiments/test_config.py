@@ -17,7 +17,7 @@ from bench.embodiments import home as home_module
 from bench.embodiments.compose import RobotIndex, build_robot
 from bench.embodiments.config import embodiment_from_cfg, spec_from_file, spec_from_mapping
 from bench.embodiments.home import HOME_QUAT, home_target, with_home
-from bench.errors import MissingAssetError
+from bench.errors import MissingAssetError, UnknownNameError
 from bench.harness.cells import cell_config
 from bench.harness.job import compose_job, plan_cells, setup_from_cfg
 from bench.results.store import cell_key
@@ -141,6 +141,15 @@ def test_a_changed_builtin_needs_a_name_of_its_own():
     )
     assert embodiment_from_cfg(leap_values()) is EMBODIMENTS.get("leap_ur5e")
     assert embodiment_from_cfg({"name": "leap_ur5e"}) is EMBODIMENTS.get("leap_ur5e")
+
+
+def test_a_builtin_under_another_name_is_an_unknown_name():
+    with pytest.raises(UnknownNameError) as error:  # `embodiment.name=foo`: a typo, not a hand
+        embodiment_from_cfg({**leap_values(), "name": "foo"})
+    assert str(error.value) == (
+        "Unknown embodiment 'foo'. Valid embodiment names: allegro_gen3, leap_ur5e, shadow_ur10e."
+    )
+    assert "foo" not in EMBODIMENTS
 
 
 def test_an_unknown_body_names_the_field_and_the_models_bodies():

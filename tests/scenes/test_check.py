@@ -107,10 +107,10 @@ def test_bad_names_fail_before_any_scene_is_built(tmp_path, override, message, v
 @pytest.mark.slow
 def test_multirun_failure_fails_only_its_job(tmp_path):
     proc = run_bench(
-        tmp_path, "-m", "embodiment.name=foo,allegro_gen3", "objects=unseen", "scene.collision=hull"
+        tmp_path, "-m", "embodiment=allegro_gen3", "objects.name=foo,unseen", "scene.collision=hull"
     )
     assert proc.returncode != 0  # Hydra exits non-zero once every job has run
-    assert "Unknown embodiment 'foo'" in proc.stderr
+    assert "Unknown object set 'foo'" in proc.stderr
     assert "SceneCheckFailed" in proc.stderr
     assert f"{len(UNSEEN_OBJECTS)} OK, 0 FAIL" in proc.stdout  # the second job still ran
     assert (tmp_path / "multirun" / "1" / "scene_check.txt").is_file()
