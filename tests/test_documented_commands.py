@@ -19,7 +19,6 @@ from pathlib import Path
 
 import pytest
 
-from bench.embodiments import EMBODIMENTS
 from bench.harness.job import compose_job, plan_cells, setup_from_cfg
 
 ROOT = Path(__file__).parents[1]
@@ -70,15 +69,13 @@ def test_a_documented_job_composes_and_plans(where: str, argv: list[str]) -> Non
         pytest.skip("--help runs no job (the module check covers it)")
     if any(name in a for a in overrides for name in PLUGIN_METHODS):
         pytest.skip("names the example plugin (tests/retargeters/test_plugin_example.py runs it)")
-    registered = dict(EMBODIMENTS._entries)
-    try:
-        for job in expanded(overrides):
-            cfg = compose_job(job)
-            assert plan_cells(cfg), where
-            setup_from_cfg(cfg)
-    finally:  # an example's YAML embodiment is registered by its job, for that job only
-        EMBODIMENTS._entries.clear()
-        EMBODIMENTS._entries.update(registered)
+    if any(a.startswith("hydra.searchpath=") for a in overrides):
+        # an example's YAML embodiment, whose first plan fits its calibration on the full data
+        pytest.skip("names an example's embodiment (tests/embodiments/test_example_*.py runs it)")
+    for job in expanded(overrides):
+        cfg = compose_job(job)
+        assert plan_cells(cfg), where
+        setup_from_cfg(cfg)
 
 
 @pytest.mark.slow

@@ -26,6 +26,8 @@ def test_a_yaml_hand_on_another_arm_runs_and_reaches_the_simulation_table(tmp_pa
         f"hydra.searchpath=[file://{CONF}]",
         "method=position",
         "budget=smoke",
+        "scene.collision=hull",  # the suite's fast settings (no CoACD, a small data set)
+        "data.synthetic.trajectories_per_object=4",
         f"results_dir={results}",
         f"hydra.run.dir={tmp_path / 'run'}",
         cwd=tmp_path,
