@@ -19,6 +19,7 @@ the joint limits (docs/embodiments.md). Pin a home that you have checked with ``
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -48,6 +49,7 @@ HOME_QUAT = (0.0, 0.70710678, 0.0, 0.70710678)
 """Palm-site orientation (wxyz, table frame): x (palm normal) down, y (thumb) +y, z (fingers) +x."""
 
 
+@functools.cache
 def tallest_object() -> float:
     """h_max: the height (m) of the catalogue's tallest object resting on the table."""
     from scipy.spatial.transform import Rotation
