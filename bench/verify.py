@@ -35,14 +35,14 @@ import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
 
-from bench.config import dataclass_from_cfg
+from bench.config import ConfigError, dataclass_from_cfg
 from bench.errors import BenchError
 from bench.eval.rollout import EvalConfig
 from bench.fingerprint import code_fingerprint
@@ -50,7 +50,7 @@ from bench.harness.cells import BudgetConfig, Cell, Setup, cell_config, run_cell
 from bench.harness.job import results_root
 from bench.harness.methods import resolve_methods
 from bench.human.pipeline import DataConfig
-from bench.objects import OBJECTS
+from bench.objects import OBJECT_SETS, OBJECTS, object_key
 from bench.results.store import ResultsStore, cell_key
 from bench.scenes.table_top import SceneConfig, scene_models_kept
 
@@ -89,7 +89,7 @@ def setup_from_record(config: dict[str, Any]) -> tuple[Cell, Setup]:
     budget = config["budget"]
     training = {cell.method: budget["training"]} if budget.get("training") else {}
     setup = Setup(
-        data=dataclass_from_cfg(DataConfig, config["data"], "data"),
+        data=_stored_data(config["data"]),
         scene=dataclass_from_cfg(SceneConfig, config["scene"], "scene"),
         eval=dataclass_from_cfg(EvalConfig, config["eval"], "eval"),
         budget=BudgetConfig(
@@ -102,6 +102,30 @@ def setup_from_record(config: dict[str, Any]) -> tuple[Cell, Setup]:
         methods={cell.method: _current_options(config["method_config"])},
     )
     return cell, setup
+
+
+def _stored_data(stored: dict[str, Any]) -> DataConfig:
+    """The :class:`DataConfig` of a stored cell's data entry (:func:`data_settings`): a set's
+    objects stand for the registered set that has them (a job's ``objects=...`` registers a
+    set of one's own).
+
+    Raises:
+        ConfigError: no registered set has the stored objects.
+    """
+    values = dict(stored)
+    objects = values.pop("objects", None)
+    data = dataclass_from_cfg(DataConfig, values, "data")
+    if objects is None:
+        return data
+    for name in OBJECT_SETS.names():
+        if object_key(OBJECT_SETS.get(name)) == objects:
+            return replace(data, objects=name)
+    defined = [o["name"] if isinstance(o, dict) else o for o in objects]
+    raise ConfigError(
+        f"the cell evaluated an object set of its own ({', '.join(defined)}), and no registered "
+        "set has those objects (and meshes): name the cell by the job's overrides, with its "
+        "objects=<set> and hydra.searchpath, not by its key."
+    )
 
 
 LEGACY_OPTIONS = ("_target_",)

@@ -7,6 +7,7 @@
 defaults:
   - embodiment: leap_ur5e
   - data: synthetic
+  - objects: all
   - scene: default
   - eval: default
   - budget: cpu

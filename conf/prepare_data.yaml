@@ -4,9 +4,8 @@
 defaults:
   - embodiment: leap_ur5e
   - data: synthetic
+  - objects: all
   - _self_
-
-objects: all
 
 hydra:
   job:

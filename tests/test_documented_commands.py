@@ -63,15 +63,17 @@ def expanded(overrides: list[str]) -> list[list[str]]:
 
 
 @pytest.mark.parametrize(("where", "argv"), MAIN_JOBS, ids=[w for w, _ in MAIN_JOBS])
-def test_a_documented_job_composes_and_plans(where: str, argv: list[str]) -> None:
+def test_a_documented_job_composes_and_plans(where: str, argv: list[str], monkeypatch) -> None:
     overrides = [a for a in argv if a not in ("-m", "--multirun")]
     if "--help" in overrides:
         pytest.skip("--help runs no job (the module check covers it)")
     if any(name in a for a in overrides for name in PLUGIN_METHODS):
         pytest.skip("names the example plugin (tests/retargeters/test_plugin_example.py runs it)")
-    if any(a.startswith("hydra.searchpath=") for a in overrides):
+    searchpath = any(a.startswith("hydra.searchpath=") for a in overrides)
+    if searchpath and any(a.startswith("embodiment=") for a in overrides):
         # an example's YAML embodiment, whose first plan fits its calibration on the full data
         pytest.skip("names an example's embodiment (tests/embodiments/test_example_*.py runs it)")
+    monkeypatch.chdir(ROOT)  # a relative search path is read from the current directory
     for job in expanded(overrides):
         cfg = compose_job(job)
         assert plan_cells(cfg), where

@@ -28,7 +28,7 @@ from bench.paths import CONF_DIR, REPO_ROOT
 from .eval import FAST_OVERRIDES
 from .harness.test_cli import bench_command, cell_files, run_bench
 
-TOP_LEVEL = "Valid top-level keys: embodiment, data, scene, eval, budget, logger, methods,"
+TOP_LEVEL = "Valid top-level keys: embodiment, data, objects, scene, eval, budget, logger,"
 DIVIDES = "expected a step that divides control_dt=0.1 s into a whole number of substeps."
 BATTERY = [
     ("+foo=bar", "Unknown config key(s) foo (a typo, or a +key= override?). " + TOP_LEVEL),
@@ -113,6 +113,9 @@ BATTERY = [
     ),
     ("embodiment.fingers=[]", "embodiment.fingers=[] is not valid: expected a list of fingers"),
     ("embodiment.menagerie_root=5", "embodiment.menagerie_root=5 is not valid: expected a fold"),
+    ("+data.objects=seen", "data.objects is not a data key: the object set is chosen with objec"),
+    ("+objects.members=[nope]", "objects.members: unknown object or set 'nope'. Valid: sets all, "),
+    ("+objects.unseen=[025_mug] objects=seen", "objects.unseen: 025_mug not in the set's members"),
     ("+logger.foo=1", "Unknown logger config key(s) foo. Valid logger keys: entity, mode, "),
     ("logger=wandb logger.mode=nope", "logger.mode='nope' is not valid: expected one of offline"),
     ("sweep_name=", "sweep_name='' is not valid: expected a non-empty string."),

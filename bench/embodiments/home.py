@@ -32,7 +32,7 @@ from bench.config import ConfigError
 from bench.embodiments.compose import RobotIndex, build_robot, compile_with_gravcomp
 from bench.embodiments.ik import PalmIK
 from bench.embodiments.spec import EmbodimentSpec
-from bench.objects import OBJECTS, load_mesh, rest_orientation
+from bench.objects import YCB_NAMES, load_mesh, rest_orientation
 from bench.paths import cache_dir, content_key, file_lock
 
 HOME_VERSION = 1
@@ -51,11 +51,12 @@ HOME_QUAT = (0.0, 0.70710678, 0.0, 0.70710678)
 
 @functools.cache
 def tallest_object() -> float:
-    """h_max: the height (m) of the catalogue's tallest object resting on the table."""
+    """h_max: the height (m) of the tallest of the 20 YCB objects resting on the table (not of
+    objects users register: a home must not depend on which were registered first)."""
     from scipy.spatial.transform import Rotation
 
     heights = []
-    for name in OBJECTS.names():
+    for name in YCB_NAMES:
         w, x, y, z = rest_orientation(name)
         vertices = Rotation.from_quat([x, y, z, w]).apply(load_mesh(name).vertices)
         heights.append(float(np.ptp(vertices[:, 2])))

@@ -46,7 +46,7 @@ from bench.eval.task import build_task
 from bench.fingerprint import code_fingerprint
 from bench.harness.methods import make_controller, method_entry, method_origin
 from bench.human.demonstration import Demonstration
-from bench.human.pipeline import DataConfig, PreparedData, prepare_data
+from bench.human.pipeline import DataConfig, PreparedData, data_settings, prepare_data
 from bench.policies.ppo.training import result_settings
 from bench.provenance import code_commit, machine, now_utc
 from bench.results.schema import SCHEMA_VERSION
@@ -101,7 +101,7 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
         "calibration": load_calibration(spec).key(),
         "method_config": dict(setup.methods.get(cell.method, {})),
         "method_origin": method_origin(cell.method),
-        "data": asdict(setup.data),
+        "data": data_settings(setup.data),
         "scene": scene_settings(setup.scene),
         "eval": asdict(setup.eval),
         "budget": {
@@ -286,8 +286,9 @@ def run_cell(
         raise EmptyCellError(
             f"{cell.embodiment} {cell.split}: no demonstration to evaluate "
             f"({len(prepared.split(cell.split))} in the split before the budget's selection; "
-            f"data source {setup.data.source!r}). Check the data folder, data.filter and "
-            "data.split, or budget.max_objects / max_per_object."
+            f"data source {setup.data.source!r}, object set {setup.data.objects!r}). Check the "
+            "data folder, the object set (objects=...), data.filter and data.split, or "
+            "budget.max_objects / max_per_object."
         )
     rows: list[dict[str, Any]] = []
     bar = tqdm(

@@ -43,7 +43,7 @@ from bench.harness.methods import (
     method_configs,
     resolve_methods,
 )
-from bench.human.pipeline import DataConfig, prepare_data
+from bench.human.pipeline import DataConfig, data_from_cfg, prepare_data
 from bench.paths import CONF_DIR, REPO_ROOT, file_lock
 from bench.provenance import code_commit, now_utc
 from bench.results.stats import metric_means
@@ -91,7 +91,7 @@ def compose_job(overrides: list[str]) -> DictConfig:
 def setup_from_cfg(cfg: DictConfig) -> Setup:
     """The typed :class:`Setup` of a job config; ConfigError on bad keys or values."""
     return Setup(
-        data=dataclass_from_cfg(DataConfig, cfg.data, "data"),
+        data=data_from_cfg(cfg.data, cfg.get("objects")),
         scene=dataclass_from_cfg(SceneConfig, cfg.scene, "scene"),
         eval=dataclass_from_cfg(EvalConfig, cfg.eval, "eval"),
         budget=dataclass_from_cfg(BudgetConfig, cfg.budget, "budget"),
@@ -103,6 +103,7 @@ def setup_from_cfg(cfg: DictConfig) -> Setup:
 TOP_LEVEL_KEYS = (
     "embodiment",
     "data",
+    "objects",
     "scene",
     "eval",
     "budget",
@@ -150,6 +151,9 @@ def check_top_level(cfg: DictConfig) -> None:
         if not isinstance(cfg.get(key), str) or not cfg.get(key):
             raise ConfigError(f"{key}={cfg.get(key)!r} is not valid: expected a non-empty string.")
     embodiment_from_cfg(cfg.embodiment)  # its fields checked; a new one registered
+    data_from_cfg(
+        cfg.data, cfg.get("objects")
+    )  # the object set checked (and registered) before a split names its objects
     root = cfg.embodiment.get("menagerie_root")
     if root is not None and not isinstance(root, str):
         raise ConfigError(

@@ -18,12 +18,10 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from bench.config import dataclass_from_cfg
 from bench.embodiments.config import embodiment_from_cfg
 from bench.errors import BenchError
 from bench.human.augmentation import plot_distribution
-from bench.human.pipeline import DataConfig, prepare_data
-from bench.objects import OBJECT_SETS
+from bench.human.pipeline import data_from_cfg, prepare_data
 from bench.paths import REPO_ROOT
 
 log = logging.getLogger(__name__)
@@ -33,10 +31,9 @@ def run(cfg: DictConfig) -> int:
     """Prepares the data described by ``cfg``; returns the exit status."""
     try:
         spec = embodiment_from_cfg(cfg.embodiment)
-        OBJECT_SETS.get(str(cfg.objects))
-        config = dataclass_from_cfg(DataConfig, cfg.data, "data")
+        config = data_from_cfg(cfg.data, cfg.objects)
         with logging_redirect_tqdm():
-            prepared = prepare_data(spec.name, config, str(cfg.objects))
+            prepared = prepare_data(spec.name, config)
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

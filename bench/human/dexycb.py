@@ -51,7 +51,7 @@ from trimesh import triangles as trimesh_triangles
 from bench.errors import MissingAssetError
 from bench.human.demonstration import Demonstration
 from bench.keypoints import NUM_KEYPOINTS
-from bench.objects import OBJECTS, load_mesh, object_spec
+from bench.objects import YCB_OBJECTS, load_mesh, object_spec
 
 log = logging.getLogger(__name__)
 
@@ -78,7 +78,7 @@ LAYOUT = (
     "pass the directory that holds the subject folders and 'calibration'"
 )
 _SEQUENCE_NAME = re.compile(r"^\d{8}_\d{6}$")
-_NAME_BY_ID = {object_spec(name).ycb_id: name for name in OBJECTS.names()}
+_NAME_BY_ID = {spec.ycb_id: spec.name for spec in YCB_OBJECTS}
 _ORTHONORMAL_TOL = 1e-3
 
 

@@ -14,10 +14,11 @@ import json
 import logging
 import os
 from collections import Counter
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
+from bench.config import ConfigError, dataclass_from_cfg
 from bench.embodiments import EMBODIMENTS
 from bench.errors import DataFormatError, MissingAssetError
 from bench.fingerprint import code_fingerprint
@@ -35,7 +36,8 @@ from bench.human.dexycb import load_dexycb
 from bench.human.filtering import FilterConfig, filter_demonstrations
 from bench.human.splits import SPLIT_NAMES, TEST_SPLITS, SplitConfig, split_demonstrations
 from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_generate
-from bench.objects import OBJECT_SETS
+from bench.objects import DEFAULT_OBJECT_SET, OBJECT_SETS, object_key
+from bench.objects.config import held_out_objects, object_set_from_cfg
 from bench.paths import cache_dir, content_key, file_lock
 
 PIPELINE_VERSION = 2
@@ -57,6 +59,8 @@ class DataConfig:
         split: Held-out fraction and seed of the seen-object split.
         augment: Augment the train split (``no_aug`` ablation: False).
         augmentation: Augmentation settings.
+        objects: The object set whose demonstrations are loaded (``objects=...`` of a job;
+            :mod:`bench.objects.config`); ``split.unseen_objects`` says which are held out.
     """
 
     source: Literal["synthetic", "dexycb"] = "synthetic"
@@ -67,6 +71,7 @@ class DataConfig:
     split: SplitConfig = field(default_factory=SplitConfig)
     augment: bool = True
     augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)
+    objects: str = DEFAULT_OBJECT_SET
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,46 @@ class PreparedData:
         return "\n".join(lines)
 
 
+def data_settings(config: DataConfig) -> dict[str, Any]:
+    """``config`` as the dict that enters cell, run and cache keys: the object set is its
+    objects (:func:`~bench.objects.object_key`: names, mesh digests), left out for the default
+    set, so that the keys of cells stored before object sets were configurable stand."""
+    settings = asdict(config)
+    objects = settings.pop("objects")
+    if objects != DEFAULT_OBJECT_SET:
+        settings["objects"] = object_key(OBJECT_SETS.get(objects))
+    return settings
+
+
+def data_from_cfg(data: Any, objects: Any = None) -> DataConfig:
+    """The :class:`DataConfig` of a job's ``data`` node on its ``objects`` node's set
+    (registered, with the objects it defines, if new; None: the default set). A set that says
+    which of its members are unseen sets ``split.unseen_objects``.
+
+    Raises:
+        ConfigError: a bad key or value, ``data.objects`` (the set is ``objects=<set>``), or
+            held-out objects given both by the set and by ``data.split.unseen_objects``.
+    """
+    if data is not None and "objects" in data:
+        raise ConfigError(
+            "data.objects is not a data key: the object set is chosen with objects=<set> "
+            "(conf/objects/<set>.yaml, or a set of your own on Hydra's search path)."
+        )
+    objects = objects if objects is not None else DEFAULT_OBJECT_SET
+    config = replace(
+        dataclass_from_cfg(DataConfig, data, "data"), objects=object_set_from_cfg(objects)
+    )
+    unseen = held_out_objects(objects)
+    if unseen is None:
+        return config
+    if data is not None and "unseen_objects" in (data.get("split") or {}):
+        raise ConfigError(
+            "data.split.unseen_objects and objects.unseen both say which objects are held out: "
+            "set one of them."
+        )
+    return replace(config, split=replace(config.split, unseen_objects=unseen))
+
+
 def load_source(
     config: DataConfig, objects: tuple[str, ...]
 ) -> tuple[list[Demonstration], dict[str, int]]:
@@ -155,15 +200,17 @@ def load_source(
     return list(result.demos), result.summary()
 
 
-def _prepared_dir(embodiment: str, config: DataConfig, objects: str) -> Path:
+def _prepared_dir(embodiment: str, config: DataConfig) -> Path:
+    settings = asdict(config)
+    del settings["objects"]  # the set enters as its objects
     key = content_key(
         {
             "pipeline": PIPELINE_VERSION,
             "generator": GENERATOR_VERSION,
             "augmentation": CACHE_VERSION,
             "embodiment": repr(EMBODIMENTS.get(embodiment)),
-            "objects": list(OBJECT_SETS.get(objects)),
-            "config": asdict(config),
+            "objects": object_key(OBJECT_SETS.get(config.objects)),
+            "config": settings,
         }
     )
     return cache_dir() / "human" / "prepared" / embodiment / key
@@ -239,10 +286,8 @@ def _load_prepared(folder: Path, embodiment: str) -> PreparedData | None:
     )
 
 
-def prepare_data(
-    embodiment: str, config: DataConfig | None = None, objects: str = "all"
-) -> PreparedData:
-    """Runs the pipeline for ``embodiment`` on the object set ``objects``.
+def prepare_data(embodiment: str, config: DataConfig | None = None) -> PreparedData:
+    """Runs the pipeline for ``embodiment`` on the object set ``config.objects``.
 
     With the synthetic source the result is cached as three bundles under
     ``cache_dir()/human/prepared/<embodiment>/<key>/`` (key: a hash of the config, the
@@ -251,20 +296,20 @@ def prepare_data(
     config = config or DataConfig()
     EMBODIMENTS.get(embodiment)  # an unknown name fails before any work
     if config.source != "synthetic":
-        return _run_pipeline(embodiment, config, objects)
-    folder = _prepared_dir(embodiment, config, objects)
+        return _run_pipeline(embodiment, config)
+    folder = _prepared_dir(embodiment, config)
     with file_lock(folder.with_name(folder.name + ".lock")):  # parallel cells prepare it once
         cached = _load_prepared(folder, embodiment)
         if cached is not None:
             return cached
-        prepared = _run_pipeline(embodiment, config, objects)
+        prepared = _run_pipeline(embodiment, config)
         _save_prepared(folder, prepared)
     return prepared
 
 
-def _run_pipeline(embodiment: str, config: DataConfig, objects: str) -> PreparedData:
+def _run_pipeline(embodiment: str, config: DataConfig) -> PreparedData:
     spec = EMBODIMENTS.get(embodiment)
-    names = OBJECT_SETS.get(objects)
+    names = OBJECT_SETS.get(config.objects)
     demos, dropped = load_source(config, names)
     filtered = filter_demonstrations(demos, config.filter)
     dropped = dict(Counter(dropped) + Counter(filtered.counts))

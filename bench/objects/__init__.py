@@ -1,11 +1,16 @@
-"""YCB objects: catalogue, object sets, meshes and collision geometry."""
+"""Objects: the YCB catalogue and mesh-file objects, object sets, meshes and collision geometry."""
 
 from bench.objects.catalog import (
+    DEFAULT_OBJECT_SET,
     OBJECT_SETS,
     OBJECTS,
     SEEN_OBJECTS,
     UNSEEN_OBJECTS,
+    YCB_NAMES,
+    YCB_OBJECTS,
     ObjectSpec,
+    mesh_digest,
+    object_key,
     object_spec,
 )
 from bench.objects.mesh import (
@@ -20,16 +25,21 @@ from bench.objects.mesh import (
 )
 
 __all__ = [
+    "DEFAULT_OBJECT_SET",
     "OBJECTS",
     "OBJECT_SETS",
     "SEEN_OBJECTS",
     "UNSEEN_OBJECTS",
+    "YCB_NAMES",
+    "YCB_OBJECTS",
     "DecompositionConfig",
     "ObjectSpec",
     "center_of_mass_offset",
     "collision_parts",
     "load_mesh",
+    "mesh_digest",
     "mesh_path",
+    "object_key",
     "object_spec",
     "rest_height",
     "rest_orientation",

@@ -33,7 +33,8 @@ from bench.config import dataclass_from_cfg
 from bench.embodiments.config import embodiment_from_cfg
 from bench.embodiments.menagerie import export_menagerie_root
 from bench.errors import BenchError
-from bench.objects import OBJECT_SETS, object_spec
+from bench.objects import OBJECT_SETS
+from bench.objects.config import object_set_from_cfg
 from bench.paths import CONF_DIR
 from bench.scenes.table_top import SceneConfig, make_scene
 
@@ -152,10 +153,8 @@ def run_scene_check(cfg: DictConfig) -> int:
     try:
         spec = embodiment_from_cfg(cfg.embodiment)
         embodiment = spec.name
-        set_name = str(cfg.objects.name)
+        set_name = object_set_from_cfg(cfg.objects)
         objects = OBJECT_SETS.get(set_name)
-        for name in objects:
-            object_spec(name)
         scene_config = scene_config_from_cfg(cfg.scene)
         export_menagerie_root(cfg.embodiment.get("menagerie_root"))
     except BenchError as exc:

@@ -90,13 +90,13 @@ def test_prepared_data_is_cached_as_bundles(
         synthetic=SyntheticConfig(trajectories_per_object=1),
         augmentation=AugmentationConfig(samples_per_demo=1, max_tries_per_demo=2),
     )
-    first = pipeline.prepare_data("leap_ur5e", config, "all")
+    first = pipeline.prepare_data("leap_ur5e", config)
 
     def fail(*args, **kwargs):
         raise AssertionError("the pipeline ran again on a cached configuration")
 
     monkeypatch.setattr(pipeline, "load_source", fail)
-    second = pipeline.prepare_data("leap_ur5e", config, "all")
+    second = pipeline.prepare_data("leap_ur5e", config)
     assert second.summary() == first.summary()
     for name in ("train", "test_seen", "test_unseen"):
         a, b = first.split(name), second.split(name)

@@ -82,6 +82,7 @@ from bench.human.synthetic.grasps import (
     synthesize_grasp,
 )
 from bench.human.synthetic.hand_model import HandModel, clip_joints, couple_dip, segment_points
+from bench.objects import object_key
 from bench.paths import cache_dir, content_key
 
 log = logging.getLogger(__name__)
@@ -594,7 +595,11 @@ def generate_dataset(
 def dataset_key(objects: Sequence[str], config: SyntheticConfig) -> str:
     """16 hex digits of SHA-256 of config (JSON, sorted keys), generator version and objects."""
     return content_key(
-        {"config": asdict(config), "generator_version": GENERATOR_VERSION, "objects": list(objects)}
+        {
+            "config": asdict(config),
+            "generator_version": GENERATOR_VERSION,
+            "objects": object_key(objects),
+        }
     )
 
 

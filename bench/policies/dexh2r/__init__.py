@@ -27,8 +27,8 @@ from bench.eval.rollout import EvalConfig
 from bench.eval.task import Task, build_task, primitive_settings
 from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration
-from bench.human.pipeline import prepare_data
-from bench.objects import OBJECTS, center_of_mass_offset, surface_points
+from bench.human.pipeline import data_settings, prepare_data
+from bench.objects import OBJECTS, YCB_NAMES, center_of_mass_offset, object_key, surface_points
 from bench.paths import cache_dir, content_key, file_lock
 from bench.policies import POLICIES
 from bench.policies.dexh2r.env import ResidualEnv, reference_table
@@ -54,8 +54,12 @@ log = logging.getLogger(__name__)
 
 TRAINING_VERSION = 1
 """Part of every run key: bump it when training changes what it produces."""
-CATALOG = tuple(OBJECTS.names())
-"""Objects the shape encoder knows, in index order (seen and unseen)."""
+
+
+def shape_catalog() -> tuple[str, ...]:
+    """Objects the shape encoder knows, in index order: the 20 YCB objects, then the objects
+    registered from mesh files (:mod:`bench.objects.config`) by name."""
+    return YCB_NAMES + tuple(sorted(set(OBJECTS.names()) - set(YCB_NAMES)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,7 +128,7 @@ def shape_clouds(scale: float, count: int = 1024) -> np.ndarray:
     return np.stack(
         [
             surface_points(name, count, scale) - center_of_mass_offset(name, scale)
-            for name in CATALOG
+            for name in shape_catalog()
         ]
     ).astype(np.float32)
 
@@ -172,7 +176,7 @@ def _make_env(
     reference_tips: list[np.ndarray | None] | None = None,
 ) -> ResidualEnv:
     return ResidualEnv(
-        embodiment, tasks, CATALOG, config, scene_config, eval_config, seed, reference_tips
+        embodiment, tasks, shape_catalog(), config, scene_config, eval_config, seed, reference_tips
     )
 
 
@@ -187,7 +191,9 @@ class ResidualPolicyController:
         self._episode: ResidualEpisode | None = None
 
     def reset(self, task: Task, scene: Scene) -> None:
-        self._episode = ResidualEpisode(task, scene, self.config, CATALOG.index(scene.object_name))
+        self._episode = ResidualEpisode(
+            task, scene, self.config, shape_catalog().index(scene.object_name)
+        )
 
     def act(self, step: int, scene: Scene) -> np.ndarray:
         assert self._episode is not None and self._episode.step == step
@@ -216,11 +222,13 @@ def train_dexh2r(
         "method": asdict(config),
         "primitive": primitive_settings(scene_config.control_dt),
         "training": result_settings(asdict(training)),
-        "data": asdict(data_config),
+        "data": data_settings(data_config),
         "scene": scene_settings(scene_config),
         "eval": asdict(eval_config),
         "seed": context.seed,
     }
+    if shape_catalog() != YCB_NAMES:  # mesh objects widen the encoder's buffer
+        payload["shape_catalog"] = object_key(shape_catalog())
     key = run_key(payload)
     run_dir = cache_dir() / "policies" / "dexh2r" / embodiment / key
     with file_lock(run_dir.with_suffix(".lock")):

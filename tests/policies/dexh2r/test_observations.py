@@ -8,7 +8,7 @@ import pytest
 from bench.embodiments import EMBODIMENTS
 from bench.eval.rollout import EvalConfig
 from bench.human.pipeline import prepare_data
-from bench.policies.dexh2r import CATALOG, training_tasks
+from bench.policies.dexh2r import shape_catalog, training_tasks
 from bench.policies.dexh2r.env import ResidualEnv
 from bench.policies.dexh2r.observations import (
     FUTURE_FRAMES,
@@ -78,7 +78,13 @@ def embodiment_tasks(request):
 
 def make_env(embodiment, tasks, **config) -> ResidualEnv:
     return ResidualEnv(
-        embodiment, tasks, CATALOG, ResidualConfig(**config), FAST_SCENE, EvalConfig(), seed=0
+        embodiment,
+        tasks,
+        shape_catalog(),
+        ResidualConfig(**config),
+        FAST_SCENE,
+        EvalConfig(),
+        seed=0,
     )
 
 
@@ -96,7 +102,7 @@ def test_observation_sizes_are_the_papers_encoder_inputs(embodiment_tasks):
         k: (n,) for k, n in PAPER_SIZES[embodiment].items()
     }
     assert env.action_space.shape == (PAPER_SIZES[embodiment]["joints"],)
-    assert observation["object_index"][0] == CATALOG.index(tasks[0].demo.object_name)
+    assert observation["object_index"][0] == shape_catalog().index(tasks[0].demo.object_name)
     assert observation_sizes(env.step(np.zeros(env.action_space.shape))[0]) == observation_sizes(
         observation
     )

@@ -12,7 +12,7 @@ from bench.embodiments import EMBODIMENTS
 from bench.errors import SimulationUnstableError
 from bench.eval.rollout import EvalConfig, run_episode
 from bench.human.pipeline import prepare_data
-from bench.policies.dexh2r import CATALOG, ResidualPolicyController, training_tasks
+from bench.policies.dexh2r import ResidualPolicyController, shape_catalog, training_tasks
 from bench.policies.dexh2r import env as env_module
 from bench.policies.dexh2r.env import ResidualEnv, reference_table
 from bench.policies.dexh2r.residual import ResidualConfig, ResidualEpisode
@@ -84,7 +84,9 @@ def primitive_targets(task, steps: int) -> np.ndarray:
 def test_zero_residual_env_rolls_the_primitive_out(leap, monkeypatch):
     task, _ = leap
     config = ResidualConfig(reward=NO_RESETS)
-    env = ResidualEnv("leap_ur5e", [task], CATALOG, config, FAST_SCENE, EvalConfig(), seed=3)
+    env = ResidualEnv(
+        "leap_ur5e", [task], shape_catalog(), config, FAST_SCENE, EvalConfig(), seed=3
+    )
     env.reset(seed=3)
     scene = env._episode.scene
     start = scene.initial_object_pose.copy()  # the env's perturbed start
@@ -108,7 +110,9 @@ def test_zero_residual_env_rolls_the_primitive_out(leap, monkeypatch):
 def test_zero_residual_env_with_resets_matches_the_primitive_until_it_resets(leap, monkeypatch):
     task, _ = leap
     eval_config = EvalConfig(object_xy_noise=0.0, object_yaw_noise=0.0)
-    env = ResidualEnv("leap_ur5e", [task], CATALOG, ResidualConfig(), FAST_SCENE, eval_config)
+    env = ResidualEnv(
+        "leap_ur5e", [task], shape_catalog(), ResidualConfig(), FAST_SCENE, eval_config
+    )
     env.reset(seed=0)
     scene = env._episode.scene
     np.testing.assert_allclose(scene.initial_object_pose, task.object_pose, rtol=0, atol=1e-15)
@@ -130,7 +134,9 @@ def test_an_unstable_reference_replay_drops_only_the_fingertip_reset(leap, monke
         raise SimulationUnstableError("Simulation unstable at t=0.600 s: robot joint speed")
 
     monkeypatch.setattr(env_module, "reference_fingertips", unstable)
-    env = ResidualEnv("leap_ur5e", [task], CATALOG, ResidualConfig(), FAST_SCENE, EvalConfig())
+    env = ResidualEnv(
+        "leap_ur5e", [task], shape_catalog(), ResidualConfig(), FAST_SCENE, EvalConfig()
+    )
     env.warm_up()
     env.reset(seed=0)
     assert env._episode.reference_tips is None
@@ -142,7 +148,9 @@ def test_an_unstable_reference_replay_drops_only_the_fingertip_reset(leap, monke
 def test_the_shared_reference_table_is_what_each_env_computes_itself(leap):
     task, scene = leap
     table = reference_table([task, task], {task.demo.object_name: scene}, 15, progress=False)
-    env = ResidualEnv("leap_ur5e", [task], CATALOG, ResidualConfig(), FAST_SCENE, EvalConfig())
+    env = ResidualEnv(
+        "leap_ur5e", [task], shape_catalog(), ResidualConfig(), FAST_SCENE, EvalConfig()
+    )
     env.warm_up()
     np.testing.assert_array_equal(table[0], env._reference_tips[0])
     np.testing.assert_array_equal(table[1], table[0])
@@ -198,7 +206,7 @@ def test_no_prim_zero_residual_holds_the_home_pose(any_embodiment):
     task, scene = any_embodiment
     scene.reset(task.object_pose)
     config = ResidualConfig(primitives=False)
-    episode = ResidualEpisode(task, scene, config, CATALOG.index(scene.object_name))
+    episode = ResidualEpisode(task, scene, config, shape_catalog().index(scene.object_name))
     zero = np.zeros(scene.index.num_joints)
     for step in range(task.end_step + 3):
         np.testing.assert_array_equal(episode.targets_for(zero), scene.home)
@@ -211,7 +219,7 @@ def test_the_sum_is_clipped_to_the_joint_limits(any_embodiment, primitives):
     scene.reset(task.object_pose)
     lower, upper = scene.index.lower, scene.index.upper
     config = ResidualConfig(residual_scale=1000.0, primitives=primitives)
-    episode = ResidualEpisode(task, scene, config, CATALOG.index(scene.object_name))
+    episode = ResidualEpisode(task, scene, config, shape_catalog().index(scene.object_name))
     n = scene.index.num_joints
     for _ in range(3):  # one step of 1000·v_max·dt reaches every limit
         np.testing.assert_array_equal(episode.targets_for(np.ones(n)), upper)
@@ -229,7 +237,7 @@ def test_the_residual_per_step_is_at_most_its_scale(any_embodiment, primitives):
     task, scene = any_embodiment
     scene.reset(task.object_pose)
     config = ResidualConfig(primitives=primitives)
-    episode = ResidualEpisode(task, scene, config, CATALOG.index(scene.object_name))
+    episode = ResidualEpisode(task, scene, config, shape_catalog().index(scene.object_name))
     n = scene.index.num_joints
     v_max = scene.spec.velocity_limits(n)
     np.testing.assert_array_equal(episode.scale, 0.5 * v_max * scene.dt)
@@ -261,7 +269,7 @@ def test_a_full_residual_away_from_the_limits_moves_the_targets_by_the_scale(lea
     task, scene = leap
     scene.reset(task.object_pose)
     episode = ResidualEpisode(
-        task, scene, ResidualConfig(primitives=False), CATALOG.index(scene.object_name)
+        task, scene, ResidualConfig(primitives=False), shape_catalog().index(scene.object_name)
     )
     n = scene.index.num_joints
     signs = np.where(scene.home > (scene.index.lower + scene.index.upper) / 2, -1.0, 1.0)
