@@ -17,6 +17,7 @@ import hashlib
 import io
 import logging
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import TextIO
 
@@ -41,6 +42,7 @@ from bench.harness.job import (
 )
 from bench.harness.logger import log_job
 from bench.harness.sweep import SweepCallback, progress_line, sweep_summary
+from bench.human.pipeline import prepare_data
 from bench.paths import CONF_DIR
 from bench.results.store import ResultsStore
 from bench.scenes.render import use_headless_gl
@@ -77,6 +79,8 @@ def run(cfg: DictConfig) -> int:
         cells = plan_cells(cfg)
         setup = setup_from_cfg(cfg)
         export_menagerie_root(cfg.embodiment.get("menagerie_root"))
+        # the cells' data: a folder that does not load is a bad config, found before any cell
+        data = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
         store = ResultsStore(results_root(cfg.results_dir))
         videos = int(cfg.get("videos", 0))
         if videos:
@@ -87,9 +91,15 @@ def run(cfg: DictConfig) -> int:
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     video_dir = out_dir / "videos" if videos else None
+    (out_dir / "data_summary.txt").write_text(
+        f"Human demonstrations for {cells[0].embodiment} (source: {setup.data.source}, "
+        f"objects: {setup.data.objects})\n\n{data.summary()}\n"
+    )
     print(
-        f"bench: {len(cells)} cell(s) on {cells[0].embodiment if cells else '-'}, budget "
-        f"{setup.budget.name}, results in {store.root}",
+        f"bench: {len(cells)} cell(s) on {cells[0].embodiment}, budget "
+        f"{setup.budget.name}, results in {store.root}\n"
+        f"data ({setup.data.source}, objects {setup.data.objects}): {data.report_line()} "
+        f"(per object: {out_dir / 'data_summary.txt'})",
         flush=True,
     )
     with logging_redirect_tqdm():

@@ -23,3 +23,13 @@ def _bench_test_environment(tmp_path_factory: pytest.TempPathFactory):
             os.environ.pop(name, None)
         else:
             os.environ[name] = value
+
+
+@pytest.fixture(autouse=True)
+def _objects_registered_by_a_test_are_gone_after_it(monkeypatch: pytest.MonkeyPatch):
+    """A job's ``objects=<set>`` registers its objects and set; no other test sees them (they
+    would widen DexH2R's shape catalogue and re-key its runs)."""
+    from bench.objects import OBJECT_SETS, OBJECTS
+
+    monkeypatch.setattr(OBJECTS, "_entries", dict(OBJECTS._entries))
+    monkeypatch.setattr(OBJECT_SETS, "_entries", dict(OBJECT_SETS._entries))

@@ -64,7 +64,7 @@ LIFT_HEIGHT = 0.01
 
 MISSING_FILE = "missing file"
 CORRUPT_FILE = "corrupt file"
-LEFT_HAND = "left hand"
+NOT_ONE_HAND = "not one hand"
 UNSUPPORTED_OBJECT = "unsupported object"
 MISSING_CAMERA = "missing camera"
 NO_VALID_FRAMES = "no valid frames"
@@ -159,7 +159,9 @@ def load_dexycb(
     subjects: Sequence[str] | None = None,
     max_gap: int = 5,
 ) -> DexYCBLoadResult:
-    """Converts the right-hand DexYCB sequences under ``root`` to demonstrations.
+    """Converts the one-hand DexYCB sequences under ``root`` to demonstrations (a left hand is
+    returned as recorded, ``hand_side="left"``: :func:`bench.human.mirroring.as_right_hand`
+    turns it into a right hand's).
 
     Per sequence: hand keypoints from the chosen camera's ``labels_%06d.npz`` ``joint_3d`` and
     the grasped object's (``ycb_ids[ycb_grasp_ind]``) pose from ``pose.npz``, both mapped to the
@@ -249,8 +251,8 @@ def _load_sequence(
     """One sequence as a demonstration; None if its object is not wanted. Raises _Skip."""
     seq_id = f"{seq_dir.parent.name}/{seq_dir.name}"
     meta = _parse_meta(_read_yaml(seq_dir / "meta.yml", seq_id), seq_id)
-    if meta.mano_sides != ["right"]:
-        raise _Skip(LEFT_HAND, f"{seq_id}: mano_sides is {meta.mano_sides}; only right hands load")
+    if meta.mano_sides not in (["right"], ["left"]):
+        raise _Skip(NOT_ONE_HAND, f"{seq_id}: mano_sides is {meta.mano_sides}; expected one hand")
     ycb_id = meta.ycb_ids[meta.grasp_ind]
     if ycb_id not in _NAME_BY_ID:
         raise _Skip(
@@ -307,12 +309,12 @@ def _load_sequence(
     pos = fill_gaps(pos, obj_valid)
     if not obj_valid.all():
         rot = Slerp(np.flatnonzero(obj_valid), rot)(np.arange(obj_valid.size))
-    quat = _continuous(rot.as_quat(scalar_first=True))
+    quat = continuous_quaternions(rot.as_quat(scalar_first=True))
 
     lifted = np.flatnonzero(pos[:, 2] - pos[0, 2] > LIFT_HEIGHT)
     if lifted.size == 0:
         raise _Skip(NO_LIFT, f"{seq_id}: {name} never rises {LIFT_HEIGHT} m above its start")
-    contact = _first_contact(name, keypoints, pos, rot)
+    contact = first_contact(name, keypoints, pos, rot)
     if contact is None:
         raise _Skip(
             NO_CONTACT, f"{seq_id}: no keypoint comes within {CONTACT_DISTANCE} m of {name}"
@@ -327,7 +329,7 @@ def _load_sequence(
         fps=FPS,
         contact_frame=min(contact, lift),
         lift_frame=lift,
-        hand_side="right",
+        hand_side=meta.mano_sides[0],
         source="dexycb",
         metadata={
             "subject": seq_dir.parent.name,
@@ -453,7 +455,7 @@ def fill_gaps(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return out
 
 
-def _continuous(quat: np.ndarray) -> np.ndarray:
+def continuous_quaternions(quat: np.ndarray) -> np.ndarray:
     """(T, 4) quaternions with signs flipped so q_t · q_{t-1} >= 0 and w_0 >= 0."""
     steps = np.where(np.einsum("ij,ij->i", quat[1:], quat[:-1]) < 0, -1.0, 1.0)
     signs = np.cumprod(np.concatenate(([1.0 if quat[0, 0] >= 0 else -1.0], steps)))
@@ -471,7 +473,7 @@ def _surface_index(name: str) -> _SurfaceIndex:
     )
 
 
-def _first_contact(
+def first_contact(
     name: str, keypoints: np.ndarray, object_pos: np.ndarray, object_rot: Rotation
 ) -> int | None:
     """First frame with a keypoint within :data:`CONTACT_DISTANCE` of the mesh surface.

@@ -10,6 +10,7 @@ augmented set), so a second call costs the loading only.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -33,7 +34,9 @@ from bench.human.augmentation import (
 )
 from bench.human.demonstration import Demonstration, load_demonstrations, save_demonstrations
 from bench.human.dexycb import load_dexycb
+from bench.human.files import load_demonstration_folder
 from bench.human.filtering import FilterConfig, filter_demonstrations
+from bench.human.mirroring import as_right_hand
 from bench.human.splits import SPLIT_NAMES, TEST_SPLITS, SplitConfig, split_demonstrations
 from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_generate
 from bench.objects import DEFAULT_OBJECT_SET, OBJECT_SETS, object_key
@@ -51,8 +54,10 @@ class DataConfig:
     """Where the human demonstrations come from and how they are prepared.
 
     Attributes:
-        source: ``synthetic`` (the embedded default) or ``dexycb``.
+        source: ``synthetic`` (the embedded default), ``dexycb``, or ``files`` (your own
+            recordings: :mod:`bench.human.files`).
         dexycb_path: Root of a DexYCB copy (``source=dexycb``).
+        files_path: Folder of your recordings (``source=files``).
         dexycb_camera: Camera serial whose labels are read (None: the master camera).
         synthetic: Generator settings (``source=synthetic``).
         filter: The two filtering criteria's thresholds.
@@ -63,7 +68,7 @@ class DataConfig:
             :mod:`bench.objects.config`); ``split.unseen_objects`` says which are held out.
     """
 
-    source: Literal["synthetic", "dexycb"] = "synthetic"
+    source: Literal["synthetic", "dexycb", "files"] = "synthetic"
     dexycb_path: str | None = None
     dexycb_camera: str | None = None
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
@@ -72,6 +77,7 @@ class DataConfig:
     augment: bool = True
     augmentation: AugmentationConfig = field(default_factory=AugmentationConfig)
     objects: str = DEFAULT_OBJECT_SET
+    files_path: str | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,14 @@ class PreparedData:
         if name not in splits:
             raise KeyError(f"Unknown split '{name}'. Valid splits: {', '.join(splits)}.")
         return splits[name]
+
+    def report_line(self) -> str:
+        """One line: what was loaded, dropped (per reason) and kept per split."""
+        dropped = ", ".join(f"{k} {v}" for k, v in sorted(self.dropped.items())) or "none"
+        return (
+            f"{self.loaded} demonstrations loaded, dropped: {dropped}; kept: train "
+            f"{len(self.train)}, test_seen {len(self.test_seen)}, test_unseen {len(self.test_unseen)}"
+        )
 
     def summary(self) -> str:
         """A readable per-object table of counts, then what was dropped and why."""
@@ -150,11 +164,33 @@ def data_settings(config: DataConfig) -> dict[str, Any]:
     """``config`` as the dict that enters cell, run and cache keys: the object set is its
     objects (:func:`~bench.objects.object_key`: names, mesh digests), left out for the default
     set, so that the keys of cells stored before object sets were configurable stand."""
-    settings = asdict(config)
+    settings = _settings(config)
     objects = settings.pop("objects")
     if objects != DEFAULT_OBJECT_SET:
         settings["objects"] = object_key(OBJECT_SETS.get(objects))
+    if config.source == "files":  # the recordings' bytes, not only their folder's name
+        settings["files_sha256"] = folder_digest(Path(str(config.files_path)))
     return settings
+
+
+SETTINGS_LEFT_OUT = {"files_path": None}
+"""Data fields added after cells were stored, left out of keys at the value those cells used."""
+
+
+def _settings(config: DataConfig) -> dict[str, Any]:
+    return {
+        k: v
+        for k, v in asdict(config).items()
+        if not (k in SETTINGS_LEFT_OUT and SETTINGS_LEFT_OUT[k] == v)
+    }
+
+
+def folder_digest(root: Path) -> str:
+    """SHA-256 over the relative paths and bytes of the ``.npz`` and ``.json`` files under ``root``."""
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".npz", ".json")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
 
 
 def data_from_cfg(data: Any, objects: Any = None) -> DataConfig:
@@ -189,19 +225,27 @@ def data_from_cfg(data: Any, objects: Any = None) -> DataConfig:
 def load_source(
     config: DataConfig, objects: tuple[str, ...]
 ) -> tuple[list[Demonstration], dict[str, int]]:
-    """Demonstrations of ``objects`` from the configured source, and skip counts per reason."""
+    """Demonstrations of ``objects`` from the configured source, as right hands (a left hand's
+    mirrored: :mod:`bench.human.mirroring`), and skip counts per reason."""
     if config.source == "synthetic":
         return load_or_generate(objects, config.synthetic), {}
+    if config.source == "files":
+        if not config.files_path:
+            raise MissingAssetError(
+                "data.source=files needs data.files_path: your recordings' folder"
+            )
+        files = load_demonstration_folder(config.files_path, objects)
+        return [as_right_hand(d) for d in files.demos], files.summary()
     if not config.dexycb_path:
         raise MissingAssetError(
             "data.source=dexycb needs data.dexycb_path: the root of a DexYCB copy"
         )
     result = load_dexycb(Path(config.dexycb_path), camera=config.dexycb_camera, objects=objects)
-    return list(result.demos), result.summary()
+    return [as_right_hand(d) for d in result.demos], result.summary()
 
 
 def _prepared_dir(embodiment: str, config: DataConfig) -> Path:
-    settings = asdict(config)
+    settings = _settings(config)
     del settings["objects"]  # the set enters as its objects
     key = content_key(
         {

@@ -8,8 +8,9 @@ MediaPipe's landmark order. What the numbers mean is declared by the caller or i
     {"units": "mm", "hand": "right", "fps": 30, "frame": "camera"}
 
 * ``units``: ``m``, ``cm`` or ``mm``.
-* ``hand``: ``right`` or ``left``; a left hand is mirrored (``y → −y``) into a right one, as
-  every method in the benchmark retargets a right hand.
+* ``hand``: ``right`` or ``left``; a left hand is mirrored (``y → −y``,
+  :mod:`bench.human.mirroring`) into a right one, as every method in the benchmark retargets a
+  right hand.
 * ``fps``: frame rate, Hz (required).
 * ``frame``: ``table`` (z up, used as is) or ``camera`` (OpenCV: x right, y down, z forward;
   turned so that z is up: ``(x, y, z)_table = (z, −x, −y)_camera``).
@@ -24,6 +25,7 @@ leading and trailing ones are trimmed); a hand size that does not fit the declar
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -33,6 +35,7 @@ import numpy as np
 from bench.errors import DataFormatError
 from bench.human.demonstration import Demonstration, HandSide
 from bench.human.dexycb import fill_gaps
+from bench.human.mirroring import mirror_positions
 from bench.keypoints import NUM_KEYPOINTS, WRIST
 
 Units = Literal["m", "cm", "mm"]
@@ -45,7 +48,6 @@ PALM_LENGTH_RANGE = (0.05, 0.15)
 CHIRALITY_MIN_FLEXION = 0.005
 """Frames whose mean finger flexion height is below this (m) do not vote on the chirality."""
 _CAMERA_TO_TABLE = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-_MIRROR = np.diag([1.0, -1.0, 1.0])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -86,7 +88,16 @@ class KeypointStream:
         )
 
 
-def _sidecar(path: Path) -> dict[str, object]:
+SIDECAR_KEYS = ("units", "hand", "fps", "frame")
+"""Keys of a stream's sidecar JSON."""
+
+
+def read_sidecar(path: Path, valid: tuple[str, ...] = SIDECAR_KEYS) -> dict[str, object]:
+    """The JSON object next to ``path`` (``<stem>.json``; {} if none), with keys of ``valid``.
+
+    Raises:
+        DataFormatError: it is not a JSON object, or has another key.
+    """
     side = path.with_suffix(".json")
     if not side.is_file():
         return {}
@@ -98,10 +109,10 @@ def _sidecar(path: Path) -> dict[str, object]:
         raise DataFormatError(
             f"{side}: the sidecar must be a JSON object, got {type(data).__name__}"
         )
-    unknown = sorted(set(data) - {"units", "hand", "fps", "frame"})
+    unknown = sorted(set(data) - set(valid))
     if unknown:
         raise DataFormatError(
-            f"{side}: unknown sidecar keys {unknown}; valid keys: units, hand, fps, frame"
+            f"{side}: unknown sidecar keys {unknown}; valid keys: {', '.join(valid)}"
         )
     return data
 
@@ -190,6 +201,76 @@ def _check_chirality(keypoints: np.ndarray, declared: str, path: Path) -> None:
         )
 
 
+@dataclass(frozen=True, kw_only=True)
+class RecordedHand:
+    """A stream's keypoints in metres in the table frame, as recorded (a left hand stays left).
+
+    Attributes:
+        keypoints: (T, 21, 3) keypoints of the kept frames.
+        hand: Which hand was recorded.
+        fps: Frame rate, Hz.
+        first_frame: Index in the file of the first kept frame.
+        scale: The file's units in metres.
+        rotation: (3, 3) turn of the file's frame into the table frame.
+        sidecar: The sidecar's values.
+    """
+
+    keypoints: np.ndarray
+    hand: HandSide
+    fps: float
+    first_frame: int
+    scale: float
+    rotation: np.ndarray
+    sidecar: dict[str, object]
+
+
+def read_recorded_hand(
+    path: str | Path,
+    declared: Mapping[str, object] | None = None,
+    *,
+    max_gap: int = 5,
+    sidecar_keys: tuple[str, ...] = SIDECAR_KEYS,
+) -> RecordedHand:
+    """Reads and checks a stream's keypoints (:func:`load_keypoint_stream`), not mirrored;
+    ``declared`` values (not None) win over the sidecar's."""
+    path = Path(path)
+    if path.suffix not in (".npy", ".npz"):
+        raise DataFormatError(f"{path}: a keypoint stream is an .npy or .npz file")
+    if not path.is_file():
+        raise DataFormatError(f"{path}: no such keypoint stream")
+    side = read_sidecar(path, sidecar_keys)
+    side |= {k: v for k, v in (declared or {}).items() if v is not None}
+    units = _choice(side.get("units", "m"), tuple(UNIT_SCALE), "units", path)
+    hand = _choice(side.get("hand", "right"), HANDS, "hand", path)
+    frame = _choice(side.get("frame", "table"), FRAMES, "frame", path)
+    rate = side.get("fps")
+    if not isinstance(rate, int | float) or isinstance(rate, bool) or not rate > 0:
+        raise DataFormatError(
+            f"{path}: the frame rate must be a positive number, declared as fps=... or in "
+            f"{path.with_suffix('.json').name}; got {rate!r}"
+        )
+    keypoints = np.asarray(_read_array(path), dtype=float)
+    if keypoints.ndim != 3 or keypoints.shape[1:] != (NUM_KEYPOINTS, 3) or len(keypoints) < 2:
+        raise DataFormatError(
+            f"{path}: expected a (T, 21, 3) keypoint array with T >= 2, got shape "
+            f"{tuple(keypoints.shape)}"
+        )
+    keypoints, first = _finite_span(keypoints, max_gap, path)
+    _check_units(keypoints * UNIT_SCALE[units], units, path)
+    rotation = _CAMERA_TO_TABLE if frame == "camera" else np.eye(3)
+    keypoints = keypoints * UNIT_SCALE[units] @ rotation.T
+    _check_chirality(keypoints, hand, path)
+    return RecordedHand(
+        keypoints=keypoints,
+        hand=hand,  # type: ignore[arg-type]
+        fps=float(rate),
+        first_frame=first,
+        scale=UNIT_SCALE[units],
+        rotation=rotation,
+        sidecar=side,
+    )
+
+
 def load_keypoint_stream(
     path: str | Path,
     *,
@@ -212,33 +293,14 @@ def load_keypoint_stream(
     Raises:
         DataFormatError: the file is missing, unreadable or fails a check.
     """
-    path = Path(path)
-    if path.suffix not in (".npy", ".npz"):
-        raise DataFormatError(f"{path}: a keypoint stream is an .npy or .npz file")
-    if not path.is_file():
-        raise DataFormatError(f"{path}: no such keypoint stream")
-    side = _sidecar(path)
-    units = _choice(units or side.get("units", "m"), tuple(UNIT_SCALE), "units", path)
-    hand = _choice(hand or side.get("hand", "right"), HANDS, "hand", path)
-    frame = _choice(frame or side.get("frame", "table"), FRAMES, "frame", path)
-    rate = fps if fps is not None else side.get("fps")
-    if not isinstance(rate, int | float) or isinstance(rate, bool) or not rate > 0:
-        raise DataFormatError(
-            f"{path}: the frame rate must be a positive number, declared as fps=... or in "
-            f"{path.with_suffix('.json').name}; got {rate!r}"
-        )
-    keypoints = np.asarray(_read_array(path), dtype=float)
-    if keypoints.ndim != 3 or keypoints.shape[1:] != (NUM_KEYPOINTS, 3) or len(keypoints) < 2:
-        raise DataFormatError(
-            f"{path}: expected a (T, 21, 3) keypoint array with T >= 2, got shape "
-            f"{tuple(keypoints.shape)}"
-        )
-    keypoints, first = _finite_span(keypoints, max_gap, path)
-    _check_units(keypoints * UNIT_SCALE[units], units, path)
-    keypoints = keypoints * UNIT_SCALE[units]
-    if frame == "camera":
-        keypoints = keypoints @ _CAMERA_TO_TABLE.T
-    _check_chirality(keypoints, hand, path)
-    if hand == "left":
-        keypoints = keypoints @ _MIRROR
-    return KeypointStream(name=path.stem, keypoints=keypoints, fps=float(rate), first_frame=first)
+    declared = {"units": units, "hand": hand, "fps": fps, "frame": frame}
+    recorded = read_recorded_hand(path, declared, max_gap=max_gap)
+    keypoints = recorded.keypoints
+    if recorded.hand == "left":
+        keypoints = mirror_positions(keypoints)
+    return KeypointStream(
+        name=Path(path).stem,
+        keypoints=keypoints,
+        fps=recorded.fps,
+        first_frame=recorded.first_frame,
+    )

@@ -4,6 +4,7 @@
 source: synthetic
 dexycb_path: null
 dexycb_camera: null
+files_path: null             # data=files: the folder of your own recordings
 synthetic:
   trajectories_per_object: 25  # DexYCB has about 25 grasps per object
   seed: 0

@@ -299,17 +299,23 @@ def test_gap_longer_than_max_gap_rejects_the_sequence(tmp_path: Path, which: str
     assert len(load_dexycb(tmp_path, max_gap=7).demos) == 1
 
 
-def test_left_hand_and_unsupported_object_are_skipped(tmp_path: Path) -> None:
-    write_sequence(tmp_path, "20200709_141754", grasp_truth(), sides=("left",))
-    write_sequence(tmp_path, "20200709_141800", grasp_truth(), ycb_ids=(19, OBJECT_ID))
-    write_sequence(tmp_path, "20200709_141900", grasp_truth())
+def test_a_left_hand_loads_as_recorded_and_an_unsupported_object_is_skipped(tmp_path: Path) -> None:
+    truth = grasp_truth()
+    write_sequence(tmp_path, "20200709_141754", truth, sides=("left",))
+    write_sequence(tmp_path, "20200709_141800", truth, ycb_ids=(19, OBJECT_ID))
+    write_sequence(tmp_path, "20200709_141900", truth)
+    write_sequence(tmp_path, "20200709_142000", truth, sides=("left", "right"))
 
     result = load_dexycb(tmp_path)
 
-    assert [d.metadata["sequence"] for d in result.demos] == ["20200709_141900"]
-    assert result.summary() == {dexycb.LEFT_HAND: 1, dexycb.UNSUPPORTED_OBJECT: 1}
-    assert [s.path.name for s in result.skipped] == ["20200709_141754", "20200709_141800"]
-    assert "id 19" in result.skipped[1].detail
+    left, right = result.demos
+    assert [d.metadata["sequence"] for d in result.demos] == ["20200709_141754", "20200709_141900"]
+    assert (left.hand_side, right.hand_side) == ("left", "right")
+    np.testing.assert_array_equal(left.keypoints, right.keypoints)  # as recorded, not mirrored
+    assert result.summary() == {dexycb.UNSUPPORTED_OBJECT: 1, dexycb.NOT_ONE_HAND: 1}
+    assert [s.path.name for s in result.skipped] == ["20200709_141800", "20200709_142000"]
+    assert "id 19" in result.skipped[0].detail
+    assert "mano_sides is ['left', 'right']; expected one hand" in result.skipped[1].detail
 
 
 def test_grasp_index_selects_the_object(tmp_path: Path) -> None:
@@ -414,7 +420,7 @@ def test_corrupt_calibration_is_reported(tmp_path: Path) -> None:
 
 
 def test_one_warning_per_skipped_sequence(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
-    write_sequence(tmp_path, "20200709_141754", grasp_truth(), sides=("left",))
+    write_sequence(tmp_path, "20200709_141754", grasp_truth(), ycb_ids=(19, OBJECT_ID))
     write_sequence(tmp_path, "20200709_141800", grasp_truth())
     (tmp_path / SUBJECT / "20200709_141800" / "pose.npz").unlink()
 

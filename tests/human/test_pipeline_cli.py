@@ -54,7 +54,8 @@ def test_data_config_rejects_unknown_keys_with_the_valid_ones() -> None:
     with pytest.raises(ConfigError, match=r"Unknown data.synthetic config key\(s\) bogus"):
         dataclass_from_cfg(DataConfig, {"synthetic": {"bogus": 1}}, "data")
     with pytest.raises(
-        ConfigError, match=r"data.source='mocap' is not valid: expected one of synthetic, dexycb\."
+        ConfigError,
+        match=r"data.source='mocap' is not valid: expected one of synthetic, dexycb, files\.",
     ):
         dataclass_from_cfg(DataConfig, {"source": "mocap"}, "data")
 

@@ -22,17 +22,10 @@ from bench.objects import OBJECT_SETS, OBJECTS, UNSEEN_OBJECTS, YCB_NAMES, load_
 from bench.objects.config import object_from_mapping, object_set_from_cfg
 from bench.paths import REPO_ROOT
 from bench.results.store import ResultsStore, cell_key
-from tests.eval import FAST_OVERRIDES
+from tests.harness.test_cli import run_bench
 
 EXAMPLE = REPO_ROOT / "examples" / "custom_object"
 CELL = Cell(embodiment="leap_ur5e", method="position", split="test_unseen", seed=0)
-
-
-@pytest.fixture(autouse=True)
-def registries(monkeypatch):
-    """Objects and sets a test registers are gone after it."""
-    monkeypatch.setattr(OBJECTS, "_entries", dict(OBJECTS._entries))
-    monkeypatch.setattr(OBJECT_SETS, "_entries", dict(OBJECT_SETS._entries))
 
 
 def write_box(path: Path, size: float = 0.06) -> Path:
@@ -188,23 +181,12 @@ def test_a_mesh_object_runs_in_an_evaluation_by_config(tmp_path: Path):
     }
     (conf / "can_and_cube.yaml").write_text(json.dumps(node))
     results = tmp_path / "results"
-    job = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bench",
-            f"hydra.searchpath=[file://{tmp_path / 'conf'}]",
-            "objects=can_and_cube",
-            "method=position",
-            "split=test_unseen",
-            *FAST_OVERRIDES,
-            f"results_dir={results}",
-            f"hydra.run.dir={tmp_path / 'run'}",
-        ],
-        cwd=REPO_ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
+    job = run_bench(
+        tmp_path,
+        f"hydra.searchpath=[file://{tmp_path / 'conf'}]",
+        "objects=can_and_cube",
+        "method=position",
+        "split=test_unseen",
     )
     assert job.returncode == 0, job.stderr[-2000:]
     store = ResultsStore(results)
