@@ -31,7 +31,7 @@ from dm_control import mjcf
 from bench.config import ConfigError
 from bench.embodiments.compose import RobotIndex, build_robot, compile_with_gravcomp
 from bench.embodiments.ik import PalmIK
-from bench.embodiments.spec import EmbodimentSpec
+from bench.embodiments.spec import EmbodimentSpec, mirrored_frame
 from bench.objects import YCB_NAMES, load_mesh, rest_orientation
 from bench.paths import cache_dir, content_key, file_lock
 
@@ -46,7 +46,8 @@ HOME_SETBACK = 0.05
 HOME_STARTS = 16
 """IK starts: the zero arm pose and uniform draws in the arm's limits (seeded)."""
 HOME_QUAT = (0.0, 0.70710678, 0.0, 0.70710678)
-"""Palm-site orientation (wxyz, table frame): x (palm normal) down, y (thumb) +y, z (fingers) +x."""
+"""A right palm site's orientation at home (wxyz, table frame): z (fingers) along +x, the palm
+facing the table; a left hand's is its mirror image (:func:`home_quat`)."""
 
 
 @functools.cache
@@ -61,6 +62,19 @@ def tallest_object() -> float:
         vertices = Rotation.from_quat([x, y, z, w]).apply(load_mesh(name).vertices)
         heights.append(float(np.ptp(vertices[:, 2])))
     return max(heights)
+
+
+def home_quat(spec: EmbodimentSpec) -> np.ndarray:
+    """The palm-site orientation (wxyz, table frame) of the computed home: :data:`HOME_QUAT`
+    for a right hand, its mirror image (:func:`~bench.embodiments.spec.mirrored_frame`) for a
+    left one."""
+    if spec.side == "right":
+        return np.asarray(HOME_QUAT)
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(HOME_QUAT))
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, mirrored_frame(rotation.reshape(3, 3)).ravel())
+    return quat
 
 
 def home_target(spec: EmbodimentSpec) -> np.ndarray:
@@ -127,12 +141,21 @@ def _home_q(spec: EmbodimentSpec, index: RobotIndex) -> np.ndarray:
     return np.concatenate([arm, hand])
 
 
-def _solve_home(spec: EmbodimentSpec, menagerie_root: str | None) -> list[float]:
+def _solve_home(
+    spec: EmbodimentSpec,
+    menagerie_root: str | None,
+    target: np.ndarray | None = None,
+    quat: np.ndarray | None = None,
+) -> list[float]:
+    """The elbow-up collision-free arm pose whose palm site is at ``target`` with orientation
+    ``quat`` (default: :func:`home_target`, :func:`home_quat`), from :data:`HOME_STARTS` starts."""
     model, index = _robot_model(spec, menagerie_root)
     ik = PalmIK(model, index)
     qpos = np.zeros(model.nq)
     qpos[index.qpos_adr] = _home_q(spec, index)
-    target, arm = home_target(spec), index.qpos_adr[: index.num_arm]
+    target = home_target(spec) if target is None else target
+    quat = home_quat(spec) if quat is None else quat
+    arm = index.qpos_adr[: index.num_arm]
     rng = np.random.default_rng(0)
     starts = [qpos[arm].copy()] + [
         rng.uniform(index.lower[: index.num_arm], index.upper[: index.num_arm])
@@ -143,7 +166,7 @@ def _solve_home(spec: EmbodimentSpec, menagerie_root: str | None) -> list[float]
     for start in starts:
         q = qpos.copy()
         q[arm] = start
-        result = ik.solve(q, target, np.asarray(HOME_QUAT), iterations=400)
+        result = ik.solve(q, target, quat, iterations=400)
         if not result.converged:
             problems.append(
                 f"{result.position_error * 1000:.0f} mm, {result.rotation_error:.2f} rad off"

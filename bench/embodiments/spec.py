@@ -1,4 +1,4 @@
-"""What an embodiment (a right hand mounted on an arm) declares.
+"""What an embodiment (a right or left hand mounted on an arm) declares.
 
 The paper's keypoints are two per finger, the fingertip and the finger's middle
 ("dip") link, so ``N = 2 * n_fingers`` (8 for LEAP and Allegro, 10 for Shadow).
@@ -9,13 +9,22 @@ then middles in the same finger order; the matching human keypoints in the
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Literal
 
 import numpy as np
 
 from bench.keypoints import FINGER_MIDDLES, FINGERTIPS
 
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "little")
+MIRROR = np.diag([1.0, -1.0, 1.0])
+"""The reflection y → −y that turns a right hand's scene into a left hand's."""
+
+
+def mirrored_frame(rotation: np.ndarray, reflection: np.ndarray = MIRROR) -> np.ndarray:
+    """The operator frame (columns x, y, z) of the mirror image of a hand with frame
+    ``rotation``: y (thumb) and z (fingers) reflected, x = y × z, i.e. ``M R diag(−1, 1, 1)``."""
+    return reflection @ np.asarray(rotation, float) @ np.diag([-1.0, 1.0, 1.0])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,8 +76,9 @@ class EmbodimentSpec:
         home_hand: Hand joint angles of the home keyframe (open hand); zeros if None.
         fingers: Fingers, thumb first.
         palm_body, palm_offset, palm_quat: Body and pose of the palm-centre site used by IK,
-            in the operator-frame convention: x = palm normal (out of the palm), y = towards
-            the thumb, z = wrist to fingertips.
+            in the operator-frame convention: y = towards the thumb, z = wrist to fingertips,
+            x = y × z (out of the palm of a right hand, out of the back of a left one, as the
+            human wrist frame of :func:`bench.human.hand_frames.wrist_frame`).
         alpha: Robot/human hand scale of the paper (1.6 LEAP and Allegro, 1.2 Shadow).
         fingertip_span: Largest fingertip-to-fingertip distance at the home (open) hand, measured
             on the composed model (m), for the record (None: not measured); alpha itself
@@ -91,6 +101,8 @@ class EmbodimentSpec:
         calibration: Path of the palm-calibration JSON
             (:mod:`bench.embodiments.calibration`); None: the built-in
             ``bench/embodiments/calibrations/<name>.json``.
+        side: Which hand: ``right`` or ``left``. A left embodiment is given left-hand
+            demonstrations (right ones mirrored: :mod:`bench.human.mirroring`).
     """
 
     name: str
@@ -124,6 +136,14 @@ class EmbodimentSpec:
     workspace: tuple[tuple[float, float], tuple[float, float]] = ((0.38, 0.62), (-0.2, 0.2))
     vector_middles: bool = False
     calibration: str | None = None
+    side: Literal["right", "left"] = "right"
+
+    def __repr__(self) -> str:
+        """The dataclass repr, without ``side`` when it is ``right``: cell, data and run keys
+        hash this repr, and the right hands' keys stand as they were before left hands."""
+        shown = [f for f in fields(self) if not (f.name == "side" and self.side == "right")]
+        values = ", ".join(f"{f.name}={getattr(self, f.name)!r}" for f in shown)
+        return f"{type(self).__qualname__}({values})"
 
     @property
     def num_fingers(self) -> int:

@@ -116,17 +116,35 @@ def failed_episode(reason: str, end_step: int, message: str, wall_s: float = 0.0
 
 
 def perturbed_pose(
-    pose: np.ndarray, com: np.ndarray, config: EvalConfig, rng: np.random.Generator
+    pose: np.ndarray,
+    com: np.ndarray,
+    config: EvalConfig,
+    rng: np.random.Generator,
+    mirrored: bool = False,
 ) -> np.ndarray:
-    """``pose`` (7,) shifted by uniform (dx, dy) and turned by a uniform yaw about the COM ``com``."""
+    """``pose`` (7,) shifted by uniform (dx, dy) and turned by a uniform yaw about the COM ``com``;
+    ``mirrored`` (a left hand's scene) reflects the draw (dy, yaw → −dy, −yaw), so that the
+    mirror image of a right hand's episode starts from the mirror image of its start."""
     dx, dy = rng.uniform(-config.object_xy_noise, config.object_xy_noise, 2)
     yaw = rng.uniform(-config.object_yaw_noise, config.object_yaw_noise)
+    if mirrored:
+        dy, yaw = -dy, -yaw
     turn = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
     quat = np.zeros(4)
     mujoco.mju_mulQuat(quat, turn, pose[3:])
     offset = np.zeros(3)
     mujoco.mju_rotVecQuat(offset, pose[:3] - com, turn)
     return np.concatenate([com + offset + [dx, dy, 0.0], quat])
+
+
+def start_pose(
+    task: Task, scene: Scene, config: EvalConfig, rng: np.random.Generator
+) -> np.ndarray:
+    """The object's perturbed start (:func:`perturbed_pose`) of ``task`` in ``scene``, the draw
+    mirrored in a left hand's scene."""
+    return perturbed_pose(
+        task.object_pose, task.target_com[0], config, rng, mirrored=scene.spec.side == "left"
+    )
 
 
 def run_episode(

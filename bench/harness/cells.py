@@ -33,8 +33,8 @@ from bench.eval.rollout import (
     EpisodeResult,
     EvalConfig,
     failed_episode,
-    perturbed_pose,
     run_episode,
+    start_pose,
 )
 from bench.eval.selection import (  # noqa: F401 (SPLIT_SETS re-exported)
     SPLIT_SETS,
@@ -252,7 +252,7 @@ def evaluate_demonstration(
         task = build_task(demo, run.kinematics, scene.home, scale=scene.object_scale, dt=scene.dt)
     except DataFormatError as exc:
         return failed_episode("method_failure", -1, str(exc))
-    pose = perturbed_pose(task.object_pose, task.target_com[0], setup.eval, rng)
+    pose = start_pose(task, scene, setup.eval, rng)
     return run_episode(run.controller, scene, task, setup.eval, pose, observer)
 
 

@@ -160,8 +160,8 @@ def load_dexycb(
     max_gap: int = 5,
 ) -> DexYCBLoadResult:
     """Converts the one-hand DexYCB sequences under ``root`` to demonstrations (a left hand is
-    returned as recorded, ``hand_side="left"``: :func:`bench.human.mirroring.as_right_hand`
-    turns it into a right hand's).
+    returned as recorded, ``hand_side="left"``; the pipeline mirrors a demonstration of the
+    other hand than the embodiment's: :func:`bench.human.mirroring.as_hand`).
 
     Per sequence: hand keypoints from the chosen camera's ``labels_%06d.npz`` ``joint_3d`` and
     the grasped object's (``ycb_ids[ycb_grasp_ind]``) pose from ``pose.npz``, both mapped to the

@@ -32,18 +32,29 @@ from bench.human.augmentation import (
     augment,
     rigid_transform,
 )
-from bench.human.demonstration import Demonstration, load_demonstrations, save_demonstrations
+from bench.human.demonstration import (
+    Demonstration,
+    HandSide,
+    load_demonstrations,
+    save_demonstrations,
+)
 from bench.human.dexycb import load_dexycb
 from bench.human.files import load_demonstration_folder
 from bench.human.filtering import FilterConfig, filter_demonstrations
-from bench.human.mirroring import as_right_hand
+from bench.human.mirroring import as_hand, mirror_demonstration
 from bench.human.splits import SPLIT_NAMES, TEST_SPLITS, SplitConfig, split_demonstrations
 from bench.human.synthetic import GENERATOR_VERSION, SyntheticConfig, load_or_generate
-from bench.objects import DEFAULT_OBJECT_SET, OBJECT_SETS, object_key
+from bench.objects import (
+    DEFAULT_OBJECT_SET,
+    MIRRORED_SUFFIX,
+    OBJECT_SETS,
+    mirrored_object,
+    object_key,
+)
 from bench.objects.config import held_out_objects, object_set_from_cfg
 from bench.paths import cache_dir, content_key, file_lock
 
-PIPELINE_VERSION = 2
+PIPELINE_VERSION = 3
 """Bumped whenever a stage changes what it produces (invalidates prepared-data caches)."""
 
 log = logging.getLogger(__name__)
@@ -223,25 +234,41 @@ def data_from_cfg(data: Any, objects: Any = None) -> DataConfig:
 
 
 def load_source(
-    config: DataConfig, objects: tuple[str, ...]
+    config: DataConfig, objects: tuple[str, ...], side: HandSide = "right"
 ) -> tuple[list[Demonstration], dict[str, int]]:
-    """Demonstrations of ``objects`` from the configured source, as right hands (a left hand's
-    mirrored: :mod:`bench.human.mirroring`), and skip counts per reason."""
+    """Demonstrations of ``objects`` from the configured source, and skip counts per reason.
+
+    Recorded data comes as recorded (either hand). Synthetic data comes as ``side`` hands: the
+    generator's right hands, or for a left hand its right hands' grasps of each object's mirror
+    image, mirrored (:func:`bench.objects.mirrored_object`): left-hand grasps of the object
+    itself (a right hand's grasp mirrored would hold the object's mirror image).
+    """
     if config.source == "synthetic":
-        return load_or_generate(objects, config.synthetic), {}
+        if side == "right":
+            return load_or_generate(objects, config.synthetic), {}
+        images = load_or_generate([mirrored_object(n) for n in objects], config.synthetic)
+        return [_mirrored_back(d) for d in images], {}
     if config.source == "files":
         if not config.files_path:
             raise MissingAssetError(
                 "data.source=files needs data.files_path: your recordings' folder"
             )
         files = load_demonstration_folder(config.files_path, objects)
-        return [as_right_hand(d) for d in files.demos], files.summary()
+        return list(files.demos), files.summary()
     if not config.dexycb_path:
         raise MissingAssetError(
             "data.source=dexycb needs data.dexycb_path: the root of a DexYCB copy"
         )
     result = load_dexycb(Path(config.dexycb_path), camera=config.dexycb_camera, objects=objects)
-    return [as_right_hand(d) for d in result.demos], result.summary()
+    return list(result.demos), result.summary()
+
+
+def _mirrored_back(demo: Demonstration) -> Demonstration:
+    """A right hand's demonstration of an object's mirror image as a left hand's of the object."""
+    name = demo.object_name.removesuffix(MIRRORED_SUFFIX)
+    return mirror_demonstration(demo, about="origin").with_updates(
+        object_name=name, demo_id=demo.demo_id.replace(demo.object_name, name)
+    )
 
 
 def _prepared_dir(embodiment: str, config: DataConfig) -> Path:
@@ -354,7 +381,8 @@ def prepare_data(embodiment: str, config: DataConfig | None = None) -> PreparedD
 def _run_pipeline(embodiment: str, config: DataConfig) -> PreparedData:
     spec = EMBODIMENTS.get(embodiment)
     names = OBJECT_SETS.get(config.objects)
-    demos, dropped = load_source(config, names)
+    demos, dropped = load_source(config, names, spec.side)
+    demos = [as_hand(d, spec.side) for d in demos]  # a recording of the other hand mirrored
     filtered = filter_demonstrations(demos, config.filter)
     dropped = dict(Counter(dropped) + Counter(filtered.counts))
     anchored = {d.demo_id: d for d in anchor_to_workspace(filtered.kept, spec)}

@@ -14,11 +14,13 @@ from bench.objects.catalog import (
     object_spec,
 )
 from bench.objects.mesh import (
+    MIRRORED_SUFFIX,
     DecompositionConfig,
     center_of_mass_offset,
     collision_parts,
     load_mesh,
     mesh_path,
+    mirrored_object,
     rest_height,
     rest_orientation,
     surface_points,
@@ -26,6 +28,7 @@ from bench.objects.mesh import (
 
 __all__ = [
     "DEFAULT_OBJECT_SET",
+    "MIRRORED_SUFFIX",
     "OBJECTS",
     "OBJECT_SETS",
     "SEEN_OBJECTS",
@@ -39,6 +42,7 @@ __all__ = [
     "load_mesh",
     "mesh_digest",
     "mesh_path",
+    "mirrored_object",
     "object_key",
     "object_spec",
     "rest_height",

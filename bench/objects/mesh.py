@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Literal
@@ -21,7 +21,7 @@ import numpy as np
 import trimesh
 
 from bench.errors import DataFormatError, MissingAssetError
-from bench.objects.catalog import object_key, object_spec
+from bench.objects.catalog import OBJECTS, object_key, object_spec
 from bench.paths import cache_dir, content_key, file_lock
 
 log = logging.getLogger(__name__)
@@ -173,6 +173,38 @@ def collision_parts(
             tmp.unlink(missing_ok=True)
     log.info("Decomposed %s into %d parts in %.1f s", name, len(parts), time.perf_counter() - start)
     return parts
+
+
+MIRRORED_SUFFIX = ".mirrored"
+"""Name suffix of an object's mirror image (:func:`mirrored_object`)."""
+
+
+def mirrored_object(name: str) -> str:
+    """The name of the mirror image of object ``name``, registered on first use: its mesh
+    reflected through its model frame's x-z plane (v ↦ (x, −y, z), faces turned to keep their
+    normals outward), cached as STL under ``<cache>/objects/mirrored`` and keyed by the
+    original's content; same mass and grasp family. A left hand's synthetic demonstrations are
+    a right hand's grasps of it, mirrored (:mod:`bench.human.mirroring`)."""
+    mirror_name = name + MIRRORED_SUFFIX
+    if mirror_name in OBJECTS:
+        return mirror_name
+    spec = object_spec(name)
+    digest = content_key({"object": object_key([name]), "mirrored": 1}, digits=12)
+    path = cache_dir() / "objects" / "mirrored" / f"{name}-{digest}.stl"
+    with file_lock(path.with_suffix(".lock")):
+        if not path.is_file():
+            mesh = load_mesh(name)
+            mirrored = trimesh.Trimesh(
+                np.asarray(mesh.vertices) * [1.0, -1.0, 1.0], np.asarray(mesh.faces)[:, ::-1]
+            )
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".tmp{os.getpid()}.stl")
+            mirrored.export(tmp)
+            os.replace(tmp, path)
+    OBJECTS.register(
+        mirror_name, replace(spec, name=mirror_name, ycb_id=None, mesh=str(path), scale=1.0)
+    )
+    return mirror_name
 
 
 def surface_points(name: str, count: int = 1024, scale: float = 1.0, seed: int = 0) -> np.ndarray:

@@ -61,6 +61,7 @@ import numpy as np
 import yaml
 
 from bench.embodiments.compose import HAND_PREFIX
+from bench.embodiments.spec import EmbodimentSpec
 from bench.errors import DataFormatError, MissingAssetError
 from bench.human.hand_frames import palm_center, wrist_frame
 from bench.retargeters.base import Retargeter, RetargeterConfig, RetargetingFailure
@@ -84,12 +85,14 @@ class ReferenceHand:
         urdf_link: URDF link that coincides with ``mjcf_body`` (same origin and axes).
         mjcf_body: Our hand body (unprefixed) at that link.
         joint_map: URDF joint name → our hand joint name.
+        side: Which hand (the ``_right`` or ``_left`` URDF and YAML).
     """
 
     urdf_name: str
     urdf_link: str
     mjcf_body: str
     joint_map: dict[str, str]
+    side: str = "right"
 
 
 def _leap_joint_map() -> dict[str, str]:
@@ -113,19 +116,36 @@ _SHADOW_JOINTS = ["WRJ2", "WRJ1"] + [
 ]
 _SHADOW_JOINTS += [f"LFJ{k}" for k in (5, 4, 3, 2, 1)] + [f"THJ{k}" for k in (5, 4, 3, 2, 1)]
 
-HANDS: dict[str, ReferenceHand] = {
-    "leap_hand": ReferenceHand("leap_hand", "palm_lower", "palm", _leap_joint_map()),
-    "wonik_allegro": ReferenceHand(
+
+def has_reference(spec: EmbodimentSpec) -> bool:
+    """dex-retargeting has a model of ``spec``'s hand (:data:`HANDS`)."""
+    return (spec.hand_robot, spec.side) in HANDS
+
+
+HANDS: dict[tuple[str, str], ReferenceHand] = {
+    ("leap_hand", "right"): ReferenceHand("leap_hand", "palm_lower", "palm", _leap_joint_map()),
+    ("wonik_allegro", "right"): ReferenceHand(
         "allegro_hand",
         "base_link",
         "palm",
         {f"joint_{i}.0": f"{('ff', 'mf', 'rf', 'th')[i // 4]}j{i % 4}" for i in range(16)},
     ),
-    "shadow_hand": ReferenceHand(
+    ("shadow_hand", "right"): ReferenceHand(
         "shadow_hand", "world", "rh_forearm", {name: f"rh_{name}" for name in _SHADOW_JOINTS}
     ),
+    ("shadow_hand", "left"): ReferenceHand(
+        "shadow_hand",
+        "world",
+        "lh_forearm",
+        {name: f"lh_{name}" for name in _SHADOW_JOINTS},
+        side="left",
+    ),
 }
-"""Our Menagerie hands (``EmbodimentSpec.hand_robot``) → their dex-retargeting counterparts."""
+"""Our Menagerie hands (``EmbodimentSpec.hand_robot``, ``side``) → their dex-retargeting
+counterparts (its ``<hand>_right`` and ``<hand>_left`` URDFs and YAMLs). Left LEAP and Allegro
+are left out: dex-retargeting's left URDFs are not Menagerie's left models (measured: the
+left Allegro URDF's thumb middle link sits 10 mm from the MJCF's, and the left LEAP thumb
+chain matches the MJCF's under no joint map, 13 cm apart at random joints)."""
 
 
 def import_reference() -> tuple[ModuleType, ModuleType]:
@@ -145,12 +165,12 @@ def import_reference() -> tuple[ModuleType, ModuleType]:
 
 
 def reference_yaml(hand: ReferenceHand, method: Method) -> dict[str, Any]:
-    """The ``retargeting`` section of the bundled right-hand YAML of ``hand`` for ``method``."""
+    """The ``retargeting`` section of the bundled YAML of ``hand`` (its side) for ``method``."""
     dex_retargeting = importlib.import_module("dex_retargeting")
     folder = "offline" if method == "position" else "teleop"
     suffix = "_dexpilot" if method == "dexpilot" else ""
     path = Path(dex_retargeting.__file__).parent / "configs" / folder
-    with (path / f"{hand.urdf_name}_right{suffix}.yml").open() as f:
+    with (path / f"{hand.urdf_name}_{hand.side}{suffix}.yml").open() as f:
         return yaml.safe_load(f)["retargeting"]
 
 
@@ -198,14 +218,14 @@ class ReferenceRetargeter(Retargeter):
         config_module, dexi_rs = import_reference()
         if method not in ("position", "vector", "dexpilot"):
             raise ValueError(f"method must be position, vector or dexpilot, got {method!r}")
-        if self.spec.hand_robot not in HANDS:
+        if not has_reference(self.spec):
             raise ValueError(
-                f"dex-retargeting has no config for hand '{self.spec.hand_robot}'; "
-                f"known: {', '.join(HANDS)}"
+                f"dex-retargeting has no config for the {self.spec.side} hand "
+                f"'{self.spec.hand_robot}'; known: {', '.join(f'{h} ({s})' for h, s in HANDS)}"
             )
         self.name = f"dex_retargeting_{method}"
         self.method = method
-        self.hand = HANDS[self.spec.hand_robot]
+        self.hand = HANDS[(self.spec.hand_robot, self.spec.side)]
         self.urdf_dir = Path(dexi_rs.asset_path("robots/hands"))
         self.yaml = reference_yaml(self.hand, method)
         self.yaml["low_pass_alpha"] = (

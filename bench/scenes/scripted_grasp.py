@@ -11,7 +11,7 @@ above its rest height, touched by the thumb and at least one other finger.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -64,8 +64,10 @@ class GraspOutcome:
     ik_error: float
 
 
-def _palm_quat(normal: np.ndarray, fingers: np.ndarray) -> np.ndarray:
-    x = normal / np.linalg.norm(normal)
+def _palm_quat(normal: np.ndarray, fingers: np.ndarray, side: str = "right") -> np.ndarray:
+    """The palm-site orientation facing ``normal`` with the fingers along ``fingers``: x = the
+    normal (a right hand; out of the palm) or its opposite (a left hand's x is out of its back)."""
+    x = normal / np.linalg.norm(normal) * (1.0 if side == "right" else -1.0)
     z = fingers - fingers @ x * x
     z /= np.linalg.norm(z)
     rot = np.column_stack([x, np.cross(z, x), z])
@@ -105,7 +107,7 @@ def run_scripted_grasp(
     normal = np.asarray(plan.palm_normal, float)
     normal /= np.linalg.norm(normal)
     fingers = np.asarray(plan.finger_direction, float)
-    quat = _palm_quat(normal, fingers)
+    quat = _palm_quat(normal, fingers, scene.spec.side)
     com0, _ = scene.object_pose()
     grasp = (
         com0
@@ -199,5 +201,18 @@ TOP_GRASPS: dict[str, GraspPlan] = {
         offset=(-0.04, 0.0, 0.0),
         clearance=0.0,
     ),
+}
+# The left embodiments' are the right ones' mirror images: normal, fingers and offset have no
+# y component, and the hands close with the same joint angles but the joints their mirror
+# negates (python -m bench.embodiments.mirror prints them): LEAP's thumb th_axl. The left
+# Allegro's sits 5 mm further back: the mirror image of the right one's lifted the can 1 cm
+# and dropped it (a marginal hold; the same plan on the right hand lifts it 13 cm).
+TOP_GRASPS |= {
+    "leap_ur5e_left": replace(
+        TOP_GRASPS["leap_ur5e"],
+        closed_hand=_four_finger_close(1.3, 0.9, False, (1.5, -1.0, 0.6, 0.6)),
+    ),
+    "allegro_gen3_left": replace(TOP_GRASPS["allegro_gen3"], offset=(-0.055, 0.0, 0.0)),
+    "shadow_ur10e_left": TOP_GRASPS["shadow_ur10e"],
 }
 """Scripted top grasps per embodiment (hand joint order as in each embodiment's model)."""

@@ -59,3 +59,4 @@ limit_overrides: {}
 workspace: [[0.43, 0.67], [-0.1, 0.3]]
 vector_middles: false
 calibration: null
+side: right   # which hand (left: given left-hand demonstrations, right ones mirrored)

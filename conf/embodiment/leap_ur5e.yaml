@@ -60,3 +60,4 @@ limit_overrides: {}
 workspace: [[0.38, 0.62], [-0.1, 0.3]]
 vector_middles: false
 calibration: null
+side: right   # which hand (left: given left-hand demonstrations, right ones mirrored)

@@ -63,3 +63,4 @@ limit_overrides: {}
 workspace: [[0.68, 0.92], [-0.2, 0.2]]
 vector_middles: true
 calibration: null
+side: right   # which hand (left: given left-hand demonstrations, right ones mirrored)

@@ -147,7 +147,8 @@ def test_a_builtin_under_another_name_is_an_unknown_name():
     with pytest.raises(UnknownNameError) as error:  # `embodiment.name=foo`: a typo, not a hand
         embodiment_from_cfg({**leap_values(), "name": "foo"})
     assert str(error.value) == (
-        "Unknown embodiment 'foo'. Valid embodiment names: allegro_gen3, leap_ur5e, shadow_ur10e."
+        "Unknown embodiment 'foo'. Valid embodiment names: allegro_gen3, allegro_gen3_left, "
+        "leap_ur5e, leap_ur5e_left, shadow_ur10e, shadow_ur10e_left."
     )
     assert "foo" not in EMBODIMENTS
 

@@ -36,6 +36,9 @@ EXPECTED = {
     "leap_ur5e": {"num_keypoints": 8, "alpha": 1.6},
     "allegro_gen3": {"num_keypoints": 8, "alpha": 1.6},
     "shadow_ur10e": {"num_keypoints": 10, "alpha": 1.2},
+    "leap_ur5e_left": {"num_keypoints": 8, "alpha": 1.6},
+    "allegro_gen3_left": {"num_keypoints": 8, "alpha": 1.6},
+    "shadow_ur10e_left": {"num_keypoints": 10, "alpha": 1.2},
 }
 HUMAN_INDICES = {
     4: (4, 8, 12, 16, 2, 6, 10, 14),
@@ -345,8 +348,8 @@ def test_builtin_names_are_exact(monkeypatch):
         with pytest.raises(UnknownNameError) as info:
             EMBODIMENTS.get("shadow")
         assert str(info.value) == (
-            "Unknown embodiment 'shadow'. Valid embodiment names: "
-            "allegro_gen3, leap_ur5e, shadow_ur10e."
+            "Unknown embodiment 'shadow'. Valid embodiment names: allegro_gen3, "
+            "allegro_gen3_left, leap_ur5e, leap_ur5e_left, shadow_ur10e, shadow_ur10e_left."
         )
     assert set(EXPECTED) <= set(NAMES)
     for name in NAMES:

@@ -10,7 +10,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from bench.errors import UnknownNameError
-from bench.eval.rollout import EvalConfig
+from bench.eval.rollout import EvalConfig, perturbed_pose
 from bench.eval.task import build_task, raise_for_scale
 from bench.harness import cells as cells_module
 from bench.harness import job as job_module
@@ -19,7 +19,6 @@ from bench.harness.cells import (
     Cell,
     Setup,
     cell_config,
-    perturbed_pose,
     run_cell,
     select_demonstrations,
     training_recorder,
@@ -186,6 +185,15 @@ def test_perturbed_pose_is_identity_without_noise_and_bounded_with():
     rotated = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]) @ offset
     assert turned[:2] == pytest.approx(com[:2] + rotated)
     assert abs(yaw) <= 0.1
+
+
+def test_a_left_hands_start_noise_is_the_mirror_image_of_the_right_ones():
+    pose = np.array([0.5, 0.0, 0.02, 1.0, 0.0, 0.0, 0.0])  # COM on the mirror plane
+    config = EvalConfig(object_xy_noise=0.01, object_yaw_noise=0.2)
+    right = perturbed_pose(pose, pose[:3], config, np.random.default_rng(3))
+    left = perturbed_pose(pose, pose[:3], config, np.random.default_rng(3), mirrored=True)
+    np.testing.assert_allclose(left[:3], right[:3] * [1.0, -1.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(left[3:], right[3:] * [1.0, -1.0, 1.0, -1.0], atol=1e-15)
 
 
 def test_a_crashing_cell_is_recorded_and_the_job_goes_on(tmp_path, monkeypatch):

@@ -66,7 +66,9 @@ def test_recordings_in_any_units_frame_and_hand_load_as_they_were(tmp_path, demo
     # a keypoint within 1 cm counts (as for DexYCB): no later than the generator's touch
     assert 0 < got.contact_frame <= can.contact_frame
     left = loaded["files/meat_left"]
-    assert left.hand_side == "left"  # as recorded; the pipeline mirrors it (as_right_hand)
+    assert (
+        left.hand_side == "left"
+    )  # as recorded; the pipeline mirrors it for a right hand (as_hand)
     np.testing.assert_allclose(mirror_demonstration(left).keypoints, meat.keypoints, atol=1e-12)
 
 

@@ -5,24 +5,27 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from bench.human.mirroring import MIRROR, as_right_hand, mirror_demonstration, mirror_quaternions
+from bench.human.mirroring import MIRROR, as_hand, mirror_demonstration, mirror_quaternions
 from bench.human.stream import palm_side_flexion
 from bench.human.synthetic import SyntheticConfig, generate_demonstration
+from bench.objects import center_of_mass_offset
 
 
 def _demo():
     return generate_demonstration("037_scissors", 3, SyntheticConfig())
 
 
-def test_mirroring_twice_is_the_identity_bit_for_bit():
+def test_mirroring_twice_is_the_identity():
     demo = _demo()
     twice = mirror_demonstration(mirror_demonstration(demo))
-    for field in ("keypoints", "object_pos", "object_quat"):
+    for field in ("keypoints", "object_quat"):  # bit for bit: signs only
         assert np.array_equal(getattr(twice, field), getattr(demo, field))
+    np.testing.assert_allclose(twice.object_pos, demo.object_pos, rtol=0, atol=1e-15)
     assert (twice.hand_side, twice.metadata) == (demo.hand_side, demo.metadata)
     once = mirror_demonstration(demo)
     assert once.hand_side == "left" and once.metadata["mirrored"] == "true"
-    assert as_right_hand(once).hand_side == "right" and as_right_hand(demo) is demo
+    assert as_hand(once, "right").hand_side == "right" and as_hand(demo, "right") is demo
+    assert as_hand(demo, "left").hand_side == "left" and as_hand(once, "left") is once
 
 
 def test_a_mirrored_hand_is_the_other_hand():
@@ -31,6 +34,23 @@ def test_a_mirrored_hand_is_the_other_hand():
     assert np.median(palm_side_flexion(demo.keypoints)) > 0
     assert np.median(palm_side_flexion(mirror_demonstration(demo).keypoints)) < 0
     np.testing.assert_array_equal(mirror_demonstration(demo).keypoints, demo.keypoints @ MIRROR)
+
+
+def test_the_centre_of_mass_is_reflected_and_the_object_keeps_its_shape():
+    demo = _demo()
+    mirrored = mirror_demonstration(demo)
+    com = center_of_mass_offset(demo.object_name)
+    rotation = Rotation.from_quat(demo.object_quat, scalar_first=True)
+    turned = Rotation.from_quat(mirrored.object_quat, scalar_first=True)
+    np.testing.assert_allclose(
+        mirrored.object_pos + turned.apply(com),
+        (demo.object_pos + rotation.apply(com)) @ MIRROR,
+        atol=1e-15,
+    )
+    # the hand-to-centre-of-mass offsets are the mirror images of the original ones
+    wrist = demo.keypoints[:, 0] - (demo.object_pos + rotation.apply(com))
+    wrist_mirrored = mirrored.keypoints[:, 0] - (mirrored.object_pos + turned.apply(com))
+    np.testing.assert_allclose(wrist_mirrored, wrist @ MIRROR, atol=1e-15)
 
 
 def test_object_orientations_are_reflected_as_m_r_m():

@@ -17,6 +17,7 @@ from bench.objects import (
     OBJECTS,
     SEEN_OBJECTS,
     UNSEEN_OBJECTS,
+    YCB_NAMES,
     collision_parts,
     load_mesh,
     object_spec,
@@ -151,7 +152,8 @@ def test_hull_collision_is_one_convex_part():
 
 
 def test_object_sets():
-    names = set(OBJECTS.names())
+    names = set(YCB_NAMES)  # (a job may register more: mesh objects, mirror images)
+    assert names <= set(OBJECTS.names())
     seen, unseen = OBJECT_SETS.get("seen"), OBJECT_SETS.get("unseen")
     assert len(names) == 20
     assert len(seen) == len(set(seen)) == 16
@@ -170,7 +172,7 @@ def test_unknown_object_lists_valid_names():
     with pytest.raises(UnknownNameError) as info:
         object_spec("005_tomato_can")
     assert str(info.value) == expected
-    assert len(info.value.valid) == 20
+    assert set(YCB_NAMES) <= set(info.value.valid)
     with pytest.raises(UnknownNameError) as info:
         load_mesh("005_tomato_can")
     assert str(info.value) == expected
@@ -185,7 +187,8 @@ def test_masses_positive_and_ids_unique():
         assert 0 < spec.mass < 2.0, f"{spec.name}: mass {spec.mass} kg"
         assert spec.shape in ("cylinder", "box", "small")
     assert [s.name for s in specs] == OBJECTS.names()
-    assert len({s.ycb_id for s in specs}) == 20
+    ids = [s.ycb_id for s in specs if s.ycb_id is not None]
+    assert len(set(ids)) == len(ids) == 20  # the 20 YCB objects; mesh objects have none
 
 
 def test_surface_points_lie_on_the_scaled_surface():

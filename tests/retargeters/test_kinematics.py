@@ -74,12 +74,12 @@ def test_the_palm_moves_with_the_hand_joints_only_where_they_are_its_ancestors(
     embodiment: str,
 ) -> None:
     """Vector and DexPilot skip the origin's Jacobian where the hand joints cannot move the palm:
-    it must then be exactly zero, and on Shadow (wrist joints in the hand) it must not be."""
+    it must then be exactly zero, and on Shadow, either hand (wrist joints in the hand), it must not be."""
     kin = kinematics(embodiment)
     kin.correspondence  # noqa: B018 (loads the calibration)
     hand = slice(kin.index.num_arm, None)
     kin.set_q(scene(embodiment).home)
     origin = kin.correspondence_jacobian(hand)
-    assert kin.palm_moves_with(hand) == (embodiment == "shadow_ur10e")
+    assert kin.palm_moves_with(hand) == embodiment.startswith("shadow_ur10e")
     assert kin.palm_moves_with(hand) == bool(np.any(origin != 0.0))
     assert kin.palm_moves_with(slice(0, kin.index.num_arm))

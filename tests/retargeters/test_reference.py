@@ -15,6 +15,7 @@ import pytest
 
 from bench.embodiments import EMBODIMENTS
 from bench.embodiments.compose import HAND_PREFIX
+from bench.errors import PluginError
 from bench.human.demonstration import Demonstration
 from bench.human.hand_frames import wrist_frame
 from bench.human.synthetic import SyntheticConfig, load_or_generate
@@ -37,7 +38,19 @@ pytest.importorskip("dex_retargeting", reason=reference.INSTALL_HINT)
 pytest.importorskip("dexi_rs", reason=reference.INSTALL_HINT)
 
 METHODS = ("position", "vector", "dexpilot")
-EMBODIMENT_NAMES = EMBODIMENTS.names()
+EMBODIMENT_NAMES = [n for n in EMBODIMENTS.names() if reference.has_reference(EMBODIMENTS.get(n))]
+"""Every embodiment whose hand dex-retargeting models (all but the left LEAP and Allegro)."""
+
+
+def test_a_hand_the_reference_does_not_model_is_named():
+    assert set(EMBODIMENTS.names()) - set(EMBODIMENT_NAMES) == {
+        "leap_ur5e_left",
+        "allegro_gen3_left",
+    }
+    with pytest.raises(
+        PluginError, match="dex-retargeting has no config for the left hand 'leap_hand'"
+    ):
+        make_retargeter("dex_retargeting_position", kinematics("leap_ur5e_left"))
 
 
 def random_q(kin: RobotKinematics, rng: np.random.Generator) -> np.ndarray:
@@ -129,9 +142,11 @@ def test_joint_maps_reproduce_our_fingertips_and_middles(embodiment: str) -> Non
 def test_leap_thumb_map_by_joint_limits_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
     """Mapping the LEAP thumb by its limits (URDF 13 → th_mcp, 14 → th_axl) instead of by chain
     order breaks the FK agreement: the check above discriminates."""
-    leap = reference.HANDS["leap_hand"]
+    leap = reference.HANDS[("leap_hand", "right")]
     swapped = {**leap.joint_map, "13": "th_mcp", "14": "th_axl"}
-    monkeypatch.setitem(reference.HANDS, "leap_hand", dataclasses.replace(leap, joint_map=swapped))
+    monkeypatch.setitem(
+        reference.HANDS, ("leap_hand", "right"), dataclasses.replace(leap, joint_map=swapped)
+    )
     kin = kinematics("leap_ur5e")
     middle, drift, _ = fk_agreement(
         kin, ReferenceRetargeter(kin, method="position", hand_only=True)

@@ -14,6 +14,12 @@ CASES = [
     ("allegro_gen3", "025_mug"),
     ("shadow_ur10e", "005_tomato_soup_can"),
     ("shadow_ur10e", "025_mug"),
+    ("leap_ur5e_left", "005_tomato_soup_can"),
+    ("leap_ur5e_left", "025_mug"),
+    ("allegro_gen3_left", "005_tomato_soup_can"),
+    ("allegro_gen3_left", "025_mug"),
+    ("shadow_ur10e_left", "005_tomato_soup_can"),
+    ("shadow_ur10e_left", "025_mug"),
 ]
 
 

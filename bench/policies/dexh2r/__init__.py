@@ -28,7 +28,14 @@ from bench.eval.task import Task, build_task, primitive_settings
 from bench.fingerprint import code_fingerprint
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import data_settings, prepare_data
-from bench.objects import OBJECTS, YCB_NAMES, center_of_mass_offset, object_key, surface_points
+from bench.objects import (
+    MIRRORED_SUFFIX,
+    OBJECTS,
+    YCB_NAMES,
+    center_of_mass_offset,
+    object_key,
+    surface_points,
+)
 from bench.paths import cache_dir, content_key, file_lock
 from bench.policies import POLICIES
 from bench.policies.dexh2r.env import ResidualEnv, reference_table
@@ -58,8 +65,10 @@ TRAINING_VERSION = 1
 
 def shape_catalog() -> tuple[str, ...]:
     """Objects the shape encoder knows, in index order: the 20 YCB objects, then the objects
-    registered from mesh files (:mod:`bench.objects.config`) by name."""
-    return YCB_NAMES + tuple(sorted(set(OBJECTS.names()) - set(YCB_NAMES)))
+    registered from mesh files (:mod:`bench.objects.config`) by name (not the mirror images
+    that only a left hand's synthetic data is generated on)."""
+    others = {n for n in OBJECTS.names() if not n.endswith(MIRRORED_SUFFIX)} - set(YCB_NAMES)
+    return YCB_NAMES + tuple(sorted(others))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from bench.errors import SimulationUnstableError
-from bench.eval.rollout import EvalConfig, perturbed_pose
+from bench.eval.rollout import EvalConfig, start_pose
 from bench.eval.task import Task
 from bench.policies.dexh2r.residual import ResidualConfig, ResidualEpisode, reference_fingertips
 from bench.policies.task_env import TaskEnv
@@ -85,9 +85,7 @@ class ResidualEnv(TaskEnv):
         task = self.tasks[index]
         scene = self._scene(task.demo.object_name)
         reference = self._reference(index, task)
-        scene.reset(
-            perturbed_pose(task.object_pose, task.target_com[0], self.eval_config, self._rng)
-        )
+        scene.reset(start_pose(task, scene, self.eval_config, self._rng))
         episode = ResidualEpisode(
             task, scene, self.config, self.catalog.index(scene.object_name), reference
         )

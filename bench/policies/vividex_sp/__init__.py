@@ -66,7 +66,7 @@ import numpy as np
 from bench.config import dataclass_from_cfg, require
 from bench.errors import DataFormatError, SimulationUnstableError
 from bench.eval.contract import MethodContext, MethodEntry
-from bench.eval.rollout import EvalConfig, perturbed_pose
+from bench.eval.rollout import EvalConfig, start_pose
 from bench.eval.selection import SPLITS, BudgetConfig, select_demonstrations
 from bench.eval.task import Task, primitive_settings
 from bench.fingerprint import code_fingerprint
@@ -399,9 +399,7 @@ class StatePolicyEnv(TaskEnv):
         task = self.tasks[0]
         scene = self._scene(task.demo.object_name)
         for attempt in range(PREGRASP_RETRIES):
-            scene.reset(
-                perturbed_pose(task.object_pose, task.target_com[0], self.eval_config, self._rng)
-            )
+            scene.reset(start_pose(task, scene, self.eval_config, self._rng))
             episode = StatePolicyEpisode(
                 task, scene, self.config, self.pregrasp, self.reference_tips
             )

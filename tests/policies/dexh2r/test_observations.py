@@ -58,6 +58,9 @@ PAPER_SIZES = {
 }
 
 
+PAPER_SIZES |= {f"{name}_left": sizes for name, sizes in PAPER_SIZES.items()}  # mirror images
+
+
 def test_the_table_covers_the_registry():
     assert sorted(PAPER_SIZES) == sorted(EMBODIMENTS.names())
 

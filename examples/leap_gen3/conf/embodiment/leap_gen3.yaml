@@ -61,3 +61,4 @@ collision_excludes: [[base_link, shoulder_link]]
 limit_overrides: {}
 workspace: [[0.38, 0.62], [-0.1, 0.3]]
 vector_middles: false
+side: right
