@@ -66,7 +66,10 @@ BATTERY = [
     ("scene.setpoint_stages=0", "scene.setpoint_stages=0 is not valid: expected an integer >= 1"),
     ("scene.object_scale=-1", "scene.object_scale=-1 is not valid: expected null"),
     ("+scene.foo=1", "Unknown scene config key(s) foo. Valid scene keys: collision, "),
-    ("data.source=mocap", "data.source='mocap' is not valid: expected one of synthetic, dexycb."),
+    (
+        "data.source=mocap",
+        "data.source='mocap' is not valid: expected one of synthetic, dexycb, files.",
+    ),
     (
         "data.synthetic.trajectories_per_object=0",
         "data.synthetic.trajectories_per_object=0 is not valid: expected an integer >= 1.",

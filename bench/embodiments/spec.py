@@ -17,6 +17,8 @@ import numpy as np
 from bench.keypoints import FINGER_MIDDLES, FINGERTIPS
 
 FINGER_ORDER = ("thumb", "index", "middle", "ring", "little")
+WORKSPACE_HALF_SIZE = (0.12, 0.2)
+"""Half extents (m) of the default augmentation box around the object spot."""
 MIRROR = np.diag([1.0, -1.0, 1.0])
 """The reflection y → −y that turns a right hand's scene into a left hand's."""
 
@@ -88,7 +90,8 @@ class EmbodimentSpec:
         object_xy: Default object position on the table (table frame, m).
         workspace: ((x_min, x_max), (y_min, y_max)), the table-frame region (m) where
             augmentation samples object start positions (bench.human.augmentation); it
-            surrounds ``object_xy``. The default is a ±0.12 x ±0.2 m box around (0.5, 0.0).
+            surrounds ``object_xy``. None (the default): the ±0.12 × ±0.2 m box around
+            ``object_xy`` (:data:`WORKSPACE_HALF_SIZE`), set when the spec is made.
         hand_kp_scale: Factor on the Menagerie hand position gains (and joint damping).
         settling_time: Documented PD settling time (s): a step of 0.2 rad on a hand joint or
             0.1 rad on an arm joint is tracked to within 10 % in this time (measured by
@@ -133,10 +136,16 @@ class EmbodimentSpec:
     settling_time: float = 0.5
     collision_excludes: tuple[tuple[str, str], ...] = ()
     limit_overrides: dict[str, tuple[float, float]] = field(default_factory=dict)
-    workspace: tuple[tuple[float, float], tuple[float, float]] = ((0.38, 0.62), (-0.2, 0.2))
+    workspace: tuple[tuple[float, float], tuple[float, float]] | None = None
     vector_middles: bool = False
     calibration: str | None = None
     side: Literal["right", "left"] = "right"
+
+    def __post_init__(self) -> None:
+        if self.workspace is None:
+            (x, y), (dx, dy) = self.object_xy, WORKSPACE_HALF_SIZE
+            box = ((round(x - dx, 6), round(x + dx, 6)), (round(y - dy, 6), round(y + dy, 6)))
+            object.__setattr__(self, "workspace", box)
 
     def __repr__(self) -> str:
         """The dataclass repr, without ``side`` when it is ``right``: cell, data and run keys

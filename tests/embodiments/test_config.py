@@ -238,3 +238,11 @@ def _matrix(quat) -> np.ndarray:
     out = np.zeros(9)
     mujoco.mju_quat2Mat(out, np.asarray(quat, float))
     return out.reshape(3, 3)
+
+
+def test_a_missing_workspace_is_the_box_around_the_object_spot():
+    values = {**yaml.safe_load(EXAMPLE.read_text()), "name": "leap_gen3_box", "workspace": None}
+    values["object_xy"] = [0.6, -0.05]
+    spec = spec_from_mapping(values)
+    assert spec.workspace == ((0.48, 0.72), (-0.25, 0.15))
+    assert "workspace=((0.48, 0.72), (-0.25, 0.15))" in repr(spec)  # what the keys hash

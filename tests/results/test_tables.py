@@ -662,7 +662,10 @@ def test_paper_reported_has_every_simulation_cell_once():
     assert len(simulation) == 144
     assert not simulation.duplicated(["embodiment", "split", "method", "metric"]).any()
     assert set(simulation.method) == set(tables_module.METHODS)
-    assert set(simulation.embodiment) == set(tables_module.EMBODIMENTS)
+    # the paper's three hands (our left ones are mirror images it did not run)
+    assert set(simulation.embodiment) == {
+        name for name in tables_module.EMBODIMENTS if not name.endswith("_left")
+    }
 
     def value(table, metric, **where):
         rows = reported[(reported.table == table) & (reported.metric == metric)]

@@ -20,8 +20,11 @@ EMBODIMENTS: Final = {
     "leap_ur5e": "LEAP Hand",
     "allegro_gen3": "Allegro Hand",
     "shadow_ur10e": "Shadow Hand",
+    "leap_ur5e_left": "LEAP Hand (left)",
+    "allegro_gen3_left": "Allegro Hand (left)",
+    "shadow_ur10e_left": "Shadow Hand (left)",
 }
-"""Known embodiment name → display name, in table order."""
+"""Known embodiment name → display name, in table order (a new embodiment: its name)."""
 
 
 SPLITS: Final = dict(zip(TEST_SPLITS, ("Seen objects", "Unseen objects"), strict=True))
