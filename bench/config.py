@@ -141,6 +141,12 @@ def dataclass_from_cfg(cls: type[T], node: DictConfig | dict[str, Any] | None, g
         raise ConfigError(f"{group}: {exc}") from exc
 
 
+def without_left_out(values: Mapping[str, Any], left_out: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` without the entries of ``left_out`` that hold their listed value: fields added
+    after results were stored stay out of keys at the value those results used."""
+    return {k: v for k, v in values.items() if not (k in left_out and left_out[k] == v)}
+
+
 def expand_selection(
     selection: str | Sequence[str],
     sets: Mapping[str, Sequence[str]],

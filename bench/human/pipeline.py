@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
-from bench.config import ConfigError, dataclass_from_cfg
+from bench.config import ConfigError, dataclass_from_cfg, without_left_out
 from bench.embodiments import EMBODIMENTS
 from bench.errors import DataFormatError, MissingAssetError
 from bench.fingerprint import code_fingerprint
@@ -189,11 +189,7 @@ SETTINGS_LEFT_OUT = {"files_path": None}
 
 
 def _settings(config: DataConfig) -> dict[str, Any]:
-    return {
-        k: v
-        for k, v in asdict(config).items()
-        if not (k in SETTINGS_LEFT_OUT and SETTINGS_LEFT_OUT[k] == v)
-    }
+    return without_left_out(asdict(config), SETTINGS_LEFT_OUT)
 
 
 def folder_digest(root: Path) -> str:

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from bench.config import require
+from bench.config import require, without_left_out
 from bench.embodiments import EMBODIMENTS
 from bench.embodiments.compose import RobotIndex, build_robot, compile_with_gravcomp
 from bench.embodiments.spec import EmbodimentSpec
@@ -119,11 +119,7 @@ used, so that their keys stand."""
 def scene_settings(config: SceneConfig) -> dict[str, Any]:
     """``config`` as the dict that enters cell and run keys (:data:`SETTINGS_LEFT_OUT` dropped
     at their values)."""
-    return {
-        k: v
-        for k, v in asdict(config).items()
-        if not (k in SETTINGS_LEFT_OUT and SETTINGS_LEFT_OUT[k] == v)
-    }
+    return without_left_out(asdict(config), SETTINGS_LEFT_OUT)
 
 
 def add_object(root: mjcf.RootElement, name: str, scale: float, config: SceneConfig) -> None:

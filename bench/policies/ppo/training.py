@@ -37,7 +37,7 @@ from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from tqdm import tqdm
 
-from bench.config import ConfigError, InvalidValue, require
+from bench.config import ConfigError, InvalidValue, require, without_left_out
 from bench.eval.metrics import curve_window
 from bench.fingerprint import code_fingerprint
 from bench.policies.ppo.normalizer import ObservationNormalizer
@@ -108,11 +108,8 @@ def result_settings(training: Mapping[str, Any] | None) -> dict[str, Any] | None
     :data:`DEFAULTS_LEFT_OUT` at their default (None stays None)."""
     if training is None:
         return None
-    return {
-        k: v
-        for k, v in training.items()
-        if k not in EXECUTION_FIELDS and not (k in DEFAULTS_LEFT_OUT and DEFAULTS_LEFT_OUT[k] == v)
-    }
+    kept = {k: v for k, v in training.items() if k not in EXECUTION_FIELDS}
+    return without_left_out(kept, DEFAULTS_LEFT_OUT)
 
 
 @dataclass(frozen=True, kw_only=True)
