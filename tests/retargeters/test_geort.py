@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import asdict, replace
 from functools import cache
 from pathlib import Path
@@ -20,6 +21,7 @@ from bench.retargeters import RETARGETERS, make_retargeter
 from bench.retargeters import geort_training as training
 from bench.retargeters.geort import GeoRTRetargeter, GeoRTRetargeterConfig
 from bench.retargeters.geort_training import (
+    FingerMLP,
     GeoRTConfig,
     GeoRTModel,
     chamfer,
@@ -272,6 +274,44 @@ def test_training_is_deterministic_per_seed(tmp_path: Path, monkeypatch: pytest.
         torch.testing.assert_close(states[1][key], value, rtol=0, atol=0)
     assert not torch.equal(states[0]["ik.0.weight"], states[2]["ik.0.weight"])
     assert torch.get_num_threads() == threads  # training ran on one thread, then restored
+
+
+def test_per_finger_layers_give_the_bits_of_one_batched_matmul_on_finger_major_rows():
+    """The batch-major layout (one GEMM per finger, no transposed copies) changed no number:
+    forward and gradients equal, bit for bit, the finger-major form it replaced."""
+    torch.manual_seed(0)
+    net = FingerMLP(4, 3, 5, 128, squash=True).train()
+    x = torch.randn(2048, 4, 3, requires_grad=True)
+
+    def finger_major(rows: torch.Tensor) -> torch.Tensor:
+        h = rows.transpose(0, 1)
+        for layer in net:
+            if isinstance(layer, training.FingerLinear):
+                h = torch.baddbmm(layer.bias, h, layer.weight)
+            elif isinstance(layer, training.FingerBatchNorm):
+                flat = torch.nn.BatchNorm1d.forward(layer, h.transpose(0, 1).reshape(2048, -1))
+                h = flat.reshape(2048, 4, 128).transpose(0, 1)
+            else:
+                h = layer(h)
+        return h.transpose(0, 1)
+
+    outputs, grads = [], []
+    for forward in (net, finger_major):
+        out = forward(x)
+        outputs.append(out)
+        grads.append(torch.autograd.grad(out.square().sum(), [x, *net.parameters()]))
+    assert torch.equal(outputs[0], outputs[1])
+    assert all(torch.equal(a, b) for a, b in zip(*grads, strict=True))
+
+
+def test_keeping_freed_memory_changes_no_number(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    kin, data = kinematics("leap_ur5e"), human_keypoints(300, 2)
+    monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / "kept"))
+    kept = train_geort(kin, data, small(0), progress=False).state_dict()
+    monkeypatch.setattr(training, "freed_memory_kept", contextlib.nullcontext)
+    monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / "plain"))
+    plain = train_geort(kin, data, small(0), progress=False).state_dict()
+    assert all(torch.equal(kept[k], plain[k]) for k in kept)
 
 
 # -- registry, config and the retargeter ---------------------------------------------------------
