@@ -5,11 +5,12 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 import types
 from collections.abc import Iterator
-from importlib.metadata import EntryPoint, PackageNotFoundError, distribution
+from importlib.metadata import EntryPoint
 from pathlib import Path
 
 import pytest
@@ -55,51 +56,42 @@ print(json.dumps({
 """
 
 
-def _installed(name: str) -> bool:
-    try:
-        distribution(name)
-    except PackageNotFoundError:
-        return False
-    return True
-
-
 @contextlib.contextmanager
-def installed_editable(folder: Path, name: str) -> Iterator[None]:
-    """The package in ``folder`` (distribution ``name``), installed editable into this
-    environment for the block (removed after if we added it)."""
+def installed_aside(folder: Path, target: Path) -> Iterator[dict[str, str]]:
+    """The package in ``folder``, pip-installed into ``target`` (not into this environment,
+    which tests on other workers share); yields the environment of a subprocess that sees it
+    (``target`` on its ``PYTHONPATH``: its modules and its entry points)."""
     pip = subprocess.run([sys.executable, "-m", "pip", "--version"], capture_output=True)
     if pip.returncode != 0:
-        pytest.skip(f"pip is not available in {sys.executable}; cannot install {name}")
-    was_installed = _installed(name)
-    command = [sys.executable, "-m", "pip", "install", "--no-deps", "-e", str(folder)]
+        pytest.skip(f"pip is not available in {sys.executable}; cannot install {folder.name}")
+    command = [sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(target)]
     if importlib.util.find_spec("setuptools") is not None:
-        command.insert(-2, "--no-build-isolation")  # build offline with the installed setuptools
-    install = subprocess.run(command, capture_output=True, text=True)
+        command.append("--no-build-isolation")  # build offline with the installed setuptools
+    install = subprocess.run([*command, str(folder)], capture_output=True, text=True)
     assert install.returncode == 0, install.stdout + install.stderr
-    try:
-        yield
-    finally:
-        if not was_installed:
-            subprocess.run(
-                [sys.executable, "-m", "pip", "uninstall", "-y", name], capture_output=True
-            )
+    path = os.pathsep.join(filter(None, [str(target), os.environ.get("PYTHONPATH")]))
+    yield {**os.environ, "PYTHONPATH": path}
 
 
 @pytest.fixture
-def example_installed() -> Iterator[None]:
-    """The example package, installed editable into this environment."""
-    with installed_editable(EXAMPLE, "my-retargeter"):
-        yield
+def example_installed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
+    """The example package, installed aside; the environment that sees it."""
+    with installed_aside(EXAMPLE, tmp_path_factory.mktemp("site")) as env:
+        yield env
 
 
 @pytest.mark.slow
 def test_example_plugin_is_found_by_entry_point_and_runs_like_a_builtin(
-    example_installed: None, tmp_path: Path
+    example_installed: dict[str, str], tmp_path: Path
 ) -> None:
     # A fresh interpreter (this one's registry may have scanned the entry points already), run
     # away from examples/, where ``my_retargeter`` would name the project folder instead.
     run = subprocess.run(
-        [sys.executable, "-c", RUN_EXAMPLE], capture_output=True, text=True, cwd=tmp_path
+        [sys.executable, "-c", RUN_EXAMPLE],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=example_installed,
     )
     assert run.returncode == 0, run.stderr
     report = json.loads(run.stdout.strip().splitlines()[-1])
@@ -159,7 +151,7 @@ def test_reference_plugin_without_its_extra_names_the_install_command(
 
 @pytest.mark.slow
 def test_example_plugin_is_compared_by_the_harness_as_the_readme_says(
-    example_installed: None, tmp_path: Path
+    example_installed: dict[str, str], tmp_path: Path
 ) -> None:
     """``python -m bench method=[position,my_scaled_position]`` scores both the same way."""
     run = subprocess.run(
@@ -176,6 +168,7 @@ def test_example_plugin_is_compared_by_the_harness_as_the_readme_says(
         capture_output=True,
         text=True,
         cwd=tmp_path,
+        env=example_installed,
     )
     assert run.returncode == 0, run.stderr
     rows = [line.split() for line in run.stdout.splitlines() if line.startswith("leap_ur5e")]
@@ -255,9 +248,13 @@ def test_an_out_of_tree_position_subclass_installs_and_runs_unchanged(tmp_path: 
     (package / "lowpass_position").mkdir(parents=True)
     (package / "pyproject.toml").write_text(OUT_OF_TREE_PYPROJECT)
     (package / "lowpass_position" / "__init__.py").write_text(OUT_OF_TREE_MODULE)
-    with installed_editable(package, "bench-lowpass-position"):
+    with installed_aside(package, tmp_path / "site") as env:
         run = subprocess.run(
-            [sys.executable, "-c", RUN_OUT_OF_TREE], capture_output=True, text=True, cwd=tmp_path
+            [sys.executable, "-c", RUN_OUT_OF_TREE],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            env=env,
         )
     assert run.returncode == 0, run.stderr
     report = json.loads(run.stdout.strip().splitlines()[-1])
