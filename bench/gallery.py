@@ -29,7 +29,7 @@ import sys
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from itertools import groupby
 from pathlib import Path
 
@@ -49,9 +49,10 @@ from bench.harness.cells import (
     select_demonstrations,
 )
 from bench.harness.job import compose_job, plan_cells, setup_from_cfg
-from bench.harness.methods import method_entry
+from bench.harness.methods import method_entry, prepare_robot
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import PreparedData, prepare_data
+from bench.retargeters import RobotKinematics
 from bench.scenes.render import SceneCamera, preset_azimuth, with_caption, write_picture
 from bench.scenes.table_top import make_scene, scene_models_kept
 
@@ -142,18 +143,17 @@ def record_episodes(
 
 
 @contextmanager
-def learned_methods_built_aside(
-    cells: Sequence[Cell], setup: Setup, object_name: str
-) -> Iterator[None]:
+def learned_methods_built_aside(cells: Sequence[Cell], setup: Setup) -> Iterator[None]:
     """Builds the cells' methods that learn from the train split (GeoRT) in a second process
-    while the block runs: the block's own build of such a method waits on the cache's lock and
-    loads the map trained aside, the same cache entry its cells use."""
+    while the block runs (it starts before the data exist: :func:`build_methods`); the block's
+    own build of such a method waits on the cache's lock and loads the map trained aside, the
+    same cache entry its cells use."""
     learning = [cell for cell in cells if method_entry(cell.method).needs_training_data]
     if not learning:
         yield
         return
     builder = mp.get_context("spawn").Process(
-        target=build_methods, args=(learning, setup, object_name), daemon=True
+        target=build_methods, args=(learning, setup), daemon=True
     )
     builder.start()
     try:
@@ -164,18 +164,26 @@ def learned_methods_built_aside(
             builder.terminate()
 
 
-def build_methods(cells: Sequence[Cell], setup: Setup, object_name: str) -> None:
-    """Builds each cell's method once for ``object_name``, which fills its caches.
+def build_methods(cells: Sequence[Cell], setup: Setup) -> None:
+    """Builds each cell's method once, which fills its caches: first what depends on the robot
+    alone (:func:`~bench.harness.methods.prepare_robot`: GeoRT's neural FK), while the first
+    process is still making the data, then, once the data are there, the rest.
 
-    Its scene collides by convex hulls: a learned map depends on the robot, not on the object's
-    collision geometry (GeoRT's cache key has no scene), so the object's decomposition is left
-    to the process that films it. A method whose cache did depend on it would train a second
-    entry here, not change a number.
+    Its scenes hold the home object and collide by convex hulls: a learned map depends on the
+    robot, not on the object or its collision geometry (GeoRT's cache key has no scene), so the
+    objects' decompositions are left to the process that films them. A method whose cache did
+    depend on them would train a second entry here, not change a number.
     """
-    prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
     aside = replace(setup, scene=replace(setup.scene, collision="hull"))
     for cell in cells:
-        object_run(cell, aside, object_name, prepared)
+        scene = make_scene(cell.embodiment, HOME_OBJECT, config=aside.scene, share_model=True)
+        kinematics = RobotKinematics(scene.model, scene.index, scene.spec)
+        prepare_robot(
+            cell.method, setup.methods.get(cell.method, {}), asdict(setup.budget), kinematics
+        )
+    prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
+    for cell in cells:
+        object_run(cell, aside, HOME_OBJECT, prepared)
 
 
 def make_gallery(folder: Path, overrides: Sequence[str], episodes: int = 2) -> list[Path]:
@@ -183,12 +191,12 @@ def make_gallery(folder: Path, overrides: Sequence[str], episodes: int = 2) -> l
     cfg = compose_job([*overrides, "split=test_seen"])
     cells = plan_cells(cfg)  # a bad name or value fails before any picture
     setup = setup_from_cfg(cfg)
-    prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
-    demos = gallery_demonstrations(prepared, setup, episodes)
     with (
         scene_models_kept(len(EMBODIMENTS.names()) + episodes),  # each scene compiled once
-        learned_methods_built_aside(cells, setup, demos[0].object_name),
+        learned_methods_built_aside(cells, setup),
     ):
+        prepared = prepare_data(cells[0].embodiment, replace(setup.data, augment=False))
+        demos = gallery_demonstrations(prepared, setup, episodes)
         paths = home_pictures(folder, setup)
         rows = record_episodes(cells, setup, prepared, demos)
     for n, shots in enumerate(rows):

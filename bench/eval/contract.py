@@ -90,6 +90,9 @@ class MethodEntry:
             sizes (None: a budget entry is checked against ``config_class``'s ``training``
             field, for a retargeter that learns).
         needs_training_data: The method learns from the train split's keypoints (GeoRT).
+        prepare_robot: ``prepare_robot(kinematics, **options)`` fills the method's caches that
+            depend on the robot alone, before the train split exists (GeoRT's neural FK);
+            None: it has none.
         select_demonstrations: The subset of a cell's demonstrations it is evaluated on
             (:data:`DemonstrationSubset`; ViViDex-SP, one policy per trajectory); None: all
             that the budget selects.
@@ -101,6 +104,7 @@ class MethodEntry:
     config_class: type | None = None
     training_class: type | None = None
     needs_training_data: bool = False
+    prepare_robot: Callable[..., None] | None = None
     select_demonstrations: DemonstrationSubset | None = None
 
 

@@ -29,7 +29,7 @@ from bench.eval.method_names import KINEMATIC_METHODS, RL_METHODS
 from bench.eval.rollout import Controller
 from bench.paths import CONF_DIR
 from bench.policies import POLICIES
-from bench.retargeters import RETARGETERS, Retargeter, make_retargeter
+from bench.retargeters import RETARGETERS, Retargeter, RobotKinematics, make_retargeter
 
 METHOD_SETS: Mapping[str, tuple[str, ...]] = {
     "kinematic": KINEMATIC_METHODS,
@@ -116,6 +116,7 @@ def method_entry(name: str) -> MethodEntry:
         build=functools.partial(_open_loop, name),
         config_class=factory.config_class if declared else None,
         needs_training_data=factory.needs_training_data if declared else False,
+        prepare_robot=factory.prepare_robot if declared else None,
     )
 
 
@@ -205,17 +206,36 @@ def budget_training_options(
     return {**(options.get("training") or {}), **(sizes or {})}
 
 
+def method_options(
+    entry: MethodEntry, params: Mapping[str, Any], budget: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The options ``entry`` is built with: ``params`` (its ``methods.<name>`` config), and for a
+    retargeter that learns from human data, the budget's ``training.<name>`` sizes laid over."""
+    options = dict(params)
+    sizes = (budget.get("training") or {}).get(entry.name)
+    if entry.needs_training_data and sizes is not None:
+        options["training"] = budget_training_options(options, sizes)
+    return options
+
+
 def make_controller(name: str, params: Mapping[str, Any], context: MethodContext) -> Controller:
     """The controller of method ``name`` built with ``params`` (its ``methods.<name>`` config).
 
     Retargeters that learn from human data (``needs_training_data``) get the train split's
-    keypoints, and the budget's ``training.<name>`` sizes.
+    keypoints, and the budget's ``training.<name>`` sizes (:func:`method_options`).
     """
     entry = method_entry(name)
-    options = dict(params)
+    options = method_options(entry, params, context.budget)
     if entry.needs_training_data:
         options["human_keypoints"] = training_keypoints(context.data)
-        sizes = (context.budget.get("training") or {}).get(name)
-        if sizes is not None:
-            options["training"] = budget_training_options(options, sizes)
     return entry.build(context, **options)
+
+
+def prepare_robot(
+    name: str, params: Mapping[str, Any], budget: Mapping[str, Any], kinematics: RobotKinematics
+) -> None:
+    """Fills method ``name``'s caches that depend on ``kinematics``' robot alone, with the
+    options its cells build it with; nothing for a method that declares no ``prepare_robot``."""
+    entry = method_entry(name)
+    if entry.prepare_robot is not None:
+        entry.prepare_robot(kinematics, **method_options(entry, params, budget))

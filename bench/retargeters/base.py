@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -122,6 +122,13 @@ class Retargeter(ABC):
     needs_training_data: ClassVar[bool] = False
     """The retargeter learns from the train split: its factory gets ``human_keypoints``, every
     frame of the train split's demonstrations (GeoRT)."""
+
+    @classmethod
+    def prepare_robot(cls, kinematics: RobotKinematics, **options: Any) -> None:
+        """Fills the caches that depend on the robot alone, before the training data exist
+        (GeoRT: its neural FK); ``options`` are the factory's, without ``human_keypoints``.
+        Nothing by default."""
+        return None
 
     def __init__(self, kinematics: RobotKinematics, config: RetargeterConfig | None = None):
         self.kinematics = kinematics

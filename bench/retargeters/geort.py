@@ -34,6 +34,7 @@ from bench.retargeters.geort_training import (
     home_q,
     human_fingertips,
     human_scale,
+    prepare_fk,
     train_geort,
 )
 from bench.retargeters.kinematics import RobotKinematics
@@ -84,9 +85,7 @@ class GeoRTRetargeter(Retargeter):
         progress: bool = True,
         **options: Any,
     ):
-        training = options.pop("training", GeoRTConfig())
-        if isinstance(training, Mapping):
-            training = GeoRTConfig(**training)
+        training = training_config(options.pop("training", None))
         self.params = self.config_class(training=training, **options)
         super().__init__(kinematics, self.params)
         if model is None:
@@ -113,6 +112,12 @@ class GeoRTRetargeter(Retargeter):
         self._slot = np.concatenate([np.arange(len(j)) for j in model.joints])
         self._column = np.concatenate(model.joints) - self.num_arm
 
+    @classmethod
+    def prepare_robot(cls, kinematics: RobotKinematics, **options: Any) -> None:
+        """Fits and caches the neural FK (the robot-only half of the map), :func:`prepare_fk`."""
+        progress = options.get("progress", True)
+        prepare_fk(kinematics, training_config(options.get("training")), progress=progress)
+
     def retarget_batch(self, keypoints: np.ndarray) -> np.ndarray:
         """Hand joints (T, n_hand) for human keypoints (T, 21, 3), in one batched forward pass."""
         q_fingers = self.model.finger_q(
@@ -131,6 +136,13 @@ class GeoRTRetargeter(Retargeter):
         except DataFormatError as exc:
             raise RetargetingFailure(f"geort: {exc}") from exc
         return np.concatenate([arm, hand])
+
+
+def training_config(training: GeoRTConfig | Mapping[str, Any] | None) -> GeoRTConfig:
+    """The map's training settings from a retargeter option (a mapping from YAML, or None)."""
+    if training is None:
+        return GeoRTConfig()
+    return GeoRTConfig(**training) if isinstance(training, Mapping) else training
 
 
 RETARGETERS.register("geort", GeoRTRetargeter)

@@ -54,7 +54,8 @@ import ctypes.util
 import hashlib
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -81,8 +82,8 @@ CACHE_VERSION = 2
 class GeoRTConfig:
     """Training settings; the defaults follow GeoRT except where noted.
 
-    The defaults train a hand in about 3 minutes on one CPU thread (measured: LEAP 182 s,
-    Allegro 194 s, Shadow 222 s, 95 % of it the IK stage), FK data and fit included.
+    The defaults train a hand in about 3 minutes on a 2-core CPU (measured from a cold cache:
+    LEAP 174 s, Allegro 193 s, Shadow 229 s, most of it the IK stage), FK data and fit included.
 
     Attributes:
         seed: Seeds FK sampling, initialisation and batching (training is deterministic per seed).
@@ -240,12 +241,95 @@ def data_digest(human_keypoints: np.ndarray) -> str:
     return hashlib.sha256(repr(kp.shape).encode() + kp.tobytes()).hexdigest()
 
 
+_finger_pool: ThreadPoolExecutor | None = None
+"""Threads that run the fingers' GEMMs side by side while :func:`finger_threads` is active."""
+
+
+@contextmanager
+def finger_threads(count: int) -> Iterator[None]:
+    """Runs each finger's GEMMs (forward and backward) on one of ``count`` threads meanwhile.
+
+    Every GEMM still runs whole on one thread, as it would alone, so the numbers do not depend
+    on ``count``; torch ops release the GIL, so the fingers' products overlap on the cores.
+    """
+    global _finger_pool
+    if count < 1:
+        raise ValueError(f"finger threads must be >= 1, got {count}")
+    previous, pool = _finger_pool, ThreadPoolExecutor(count) if count > 1 else None
+    _finger_pool = pool
+    try:
+        yield
+    finally:
+        _finger_pool = previous
+        if pool is not None:
+            pool.shutdown()
+
+
+def _each_finger(work: Callable[[int], Any], fingers: int) -> list[Any]:
+    """``work(f)`` for every finger, outside autograd (grad mode is per thread)."""
+
+    def untracked(f: int) -> Any:
+        with torch.no_grad():
+            return work(f)
+
+    pool = _finger_pool
+    return (
+        list(pool.map(untracked, range(fingers)))
+        if pool
+        else [untracked(f) for f in range(fingers)]
+    )
+
+
+class _FingerAffine(torch.autograd.Function):
+    """y[:, f] = x[:, f] W_f + b_f, each finger one GEMM; the backward's per-finger products
+    (∂b_f = Σ_rows g_f, ∂x_f = g_f W_fᵀ, ∂W_f = x_fᵀ g_f) give the bits of autograd's for the
+    batched GEMM on finger-major rows."""
+
+    @staticmethod
+    def forward(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+        # a batch of one per finger: the batched GEMM's bits at training sizes (``addmm``
+        # rounds otherwise for one row of 3 inputs)
+        def affine(f: int) -> torch.Tensor:
+            return torch.baddbmm(bias[f : f + 1], x[None, :, f], weight[f : f + 1])[0]
+
+        return torch.stack(_each_finger(affine, x.shape[1]), dim=1)
+
+    @staticmethod
+    def setup_context(ctx: Any, inputs: tuple[torch.Tensor, ...], output: torch.Tensor) -> None:
+        ctx.save_for_backward(*inputs[:2])
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        x, weight = ctx.saved_tensors
+        want_x, want_weight, want_bias = ctx.needs_input_grad
+        fingers = weight.shape[0]
+        g, rows = grad.unbind(1), x.unbind(1)
+
+        def finger_grads(f: int) -> tuple[torch.Tensor | None, ...]:
+            return (
+                g[f].mm(weight[f].t()) if want_x else None,
+                rows[f].t().mm(g[f]) if want_weight else None,
+                g[f].sum(0, keepdim=True) if want_bias else None,
+            )
+
+        per_finger = list(zip(*_each_finger(finger_grads, fingers), strict=True))
+        grad_x, grad_weight, grad_bias = (
+            torch.stack(grads, dim=dim) if grads[0] is not None else None
+            for grads, dim in zip(per_finger, (1, 0, 0), strict=True)
+        )
+        return grad_x, grad_weight, grad_bias
+
+
 class FingerLinear(nn.Module):
     """F independent affine maps y_f = W_f x_f + b_f on rows (B, F, d_in) → (B, F, d_out).
 
-    One GEMM per finger on the strided (B, d_in) slice, stacked batch-major, so the batch
-    norms that follow see their (B, F·H) layout without a transposed copy. It gives the same
-    bits as one batched GEMM on finger-major rows, 1.1-1.2x faster end to end.
+    Under autograd (training), one GEMM per finger on the strided (B, d_in) slice, stacked
+    batch-major, so the batch norms that follow see their (B, F·H) layout without a transposed
+    copy; under :func:`finger_threads` the fingers' GEMMs run on several threads. At training
+    sizes that gives the bits of one batched GEMM on finger-major rows (tested), but not at
+    every small row count (MKL's batched kernel rounds a few rows by the batch's shape), so
+    outside autograd (a retargeter's steps) the map runs the batched GEMM itself, as every
+    GeoRT number was computed.
     """
 
     def __init__(self, fingers: int, d_in: int, d_out: int):
@@ -255,8 +339,9 @@ class FingerLinear(nn.Module):
         self.bias = nn.Parameter(torch.empty(fingers, 1, d_out).uniform_(-bound, bound))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        maps = zip(self.bias[:, 0].unbind(0), x.unbind(1), self.weight.unbind(0), strict=True)
-        return torch.stack([torch.addmm(b, rows, w) for b, rows, w in maps], dim=1)
+        if torch.is_grad_enabled():
+            return _FingerAffine.apply(x, self.weight, self.bias)
+        return torch.baddbmm(self.bias, x.transpose(0, 1), self.weight).transpose(0, 1)
 
 
 class FingerBatchNorm(nn.BatchNorm1d):
@@ -617,24 +702,34 @@ def _new_model(kinematics: RobotKinematics, config: GeoRTConfig) -> GeoRTModel:
     )
 
 
-def _fit(
-    kinematics: RobotKinematics, human_keypoints: np.ndarray, config: GeoRTConfig, progress: bool
-) -> GeoRTModel:
-    """Neural FK (from its cache or fitted now), then the IK nets; each stage seeded on its own."""
+def _fk_stage(
+    kinematics: RobotKinematics, config: GeoRTConfig, progress: bool
+) -> tuple[GeoRTModel, torch.Tensor]:
+    """A new model with its neural FK (from its cache, or fitted and cached now), and the
+    MuJoCo fingertips (N, F, 3) of the FK samples (the chamfer's robot targets)."""
     torch.manual_seed(config.seed)
     model = _new_model(kinematics, config)
     rng = np.random.default_rng([config.seed, 0])
     q_hat, robot_tips = sample_fk_dataset(kinematics, model, config.fk_samples, rng)
     cached_fk = fk_path(kinematics, config)
-    if cached_fk.is_file():
-        fk = GeoRTModel.load(cached_fk, kinematics)
-        model.fk.load_state_dict(fk.fk.state_dict())
-        model.fk_mean.copy_(fk.fk_mean)
-        model.fk_scale.copy_(fk.fk_scale)
-        model.fk.eval().requires_grad_(False)
-    else:
-        _train_fk(model, q_hat, robot_tips, config, progress)
-        model.save(cached_fk)  # the whole model; only its FK is read back
+    with file_lock(cached_fk.with_suffix(".lock")):
+        if cached_fk.is_file():
+            fk = GeoRTModel.load(cached_fk, kinematics)
+            model.fk.load_state_dict(fk.fk.state_dict())
+            model.fk_mean.copy_(fk.fk_mean)
+            model.fk_scale.copy_(fk.fk_scale)
+            model.fk.eval().requires_grad_(False)
+        else:
+            _train_fk(model, q_hat, robot_tips, config, progress)
+            model.save(cached_fk)  # the whole model; only its FK is read back
+    return model, robot_tips
+
+
+def _fit(
+    kinematics: RobotKinematics, human_keypoints: np.ndarray, config: GeoRTConfig, progress: bool
+) -> GeoRTModel:
+    """Neural FK (from its cache or fitted now), then the IK nets; each stage seeded on its own."""
+    model, robot_tips = _fk_stage(kinematics, config, progress)
     torch.manual_seed(config.seed + 1)  # the IK stage draws the same numbers, FK cached or not
     rng = np.random.default_rng([config.seed, 1])
     scale = human_scale(kinematics.spec, config)
@@ -647,6 +742,38 @@ def _fit(
     )
     _train_ik(model, tips, robot_tips, ik_config, rng, progress)
     return model
+
+
+@contextmanager
+def _training_process(threads: int, finger_workers: int | None) -> Iterator[None]:
+    """The state a training runs in: its own torch RNG stream (the caller's is left as it
+    was), ``threads`` intra-op threads, the fingers' GEMMs on ``finger_workers`` threads (None:
+    up to 2, the CPUs there are) and freed memory kept; all restored afterwards."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    workers = finger_workers or min(2, os.cpu_count() or 1)
+    try:
+        with torch.random.fork_rng(), freed_memory_kept(), finger_threads(workers):
+            yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+def prepare_fk(
+    kinematics: RobotKinematics,
+    config: GeoRTConfig | None = None,
+    *,
+    progress: bool = True,
+    threads: int = 1,
+    finger_workers: int | None = None,
+) -> None:
+    """Fits and caches the neural FK alone, as :func:`train_geort` would (the same bits).
+
+    The FK depends on the robot, not on human data, so it can be fitted while the data are
+    still being made; :func:`train_geort` then loads it and starts at its IK stage.
+    """
+    with _training_process(threads, finger_workers):
+        _fk_stage(kinematics, config or GeoRTConfig(), progress)
 
 
 @contextmanager
@@ -683,6 +810,7 @@ def train_geort(
     *,
     progress: bool = True,
     threads: int = 1,
+    finger_workers: int | None = None,
 ) -> GeoRTModel:
     """The GeoRT map for this embodiment and training data, from the cache or trained now.
 
@@ -691,7 +819,8 @@ def train_geort(
     count: it runs under :func:`torch.random.fork_rng` (the caller's global torch RNG is left as
     it was) on ``threads`` intra-op threads (restored afterwards). One thread is the default:
     the 128-wide nets gain little from more, and on a busy 2-core machine two threads ran the
-    whole training 3x slower than one.
+    whole training 3x slower than one. The fingers' GEMMs run side by side on
+    ``finger_workers`` threads (:func:`finger_threads`), which changes no number.
 
     Args:
         kinematics: The embodiment.
@@ -700,6 +829,7 @@ def train_geort(
         config: Training settings.
         progress: Show tqdm bars with the losses.
         threads: torch intra-op threads while training.
+        finger_workers: Threads for the fingers' GEMMs (None: up to 2, the CPUs there are).
 
     Returns:
         The trained model, in eval mode.
@@ -718,12 +848,7 @@ def train_geort(
     with file_lock(path.with_suffix(".lock")):  # parallel cells train it once
         if path.is_file():
             return GeoRTModel.load(path, kinematics)
-        previous = torch.get_num_threads()
-        torch.set_num_threads(threads)
-        try:
-            with torch.random.fork_rng(), freed_memory_kept():
-                model = _fit(kinematics, human_keypoints, config, progress)
-        finally:
-            torch.set_num_threads(previous)
+        with _training_process(threads, finger_workers):
+            model = _fit(kinematics, human_keypoints, config, progress)
         model.save(path)
     return model

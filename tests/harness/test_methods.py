@@ -93,8 +93,10 @@ def test_every_registered_method_has_a_declared_entry(name):
         if isinstance(factory, type):  # a Retargeter class declares its options
             assert entry.config_class is factory.config_class
             assert entry.needs_training_data is factory.needs_training_data
+            assert entry.prepare_robot == factory.prepare_robot
         else:  # a plugin's factory function (the reference plugins) declares nothing
             assert entry.config_class is None and not entry.needs_training_data
+            assert entry.prepare_robot is None
         assert entry.training_class is None
     assert (entry.select_demonstrations is not None) == (name == "vividex_sp")
     assert entry.needs_training_data == (name == "geort")

@@ -267,10 +267,11 @@ def test_new_data_reuses_the_cached_neural_fk(fresh_cache: Path, monkeypatch: py
 def test_training_is_deterministic_per_seed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
     kin, data = kinematics("allegro_gen3"), human_keypoints(500, 4)
     states, threads = [], torch.get_num_threads()
-    for run, seed in enumerate((0, 0, 1)):
+    for run, (seed, workers) in enumerate(((0, 1), (0, 2), (1, 1))):
         monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / str(run)))
-        states.append(train_geort(kin, data, small(seed), progress=False).state_dict())
-    for key, value in states[0].items():
+        model = train_geort(kin, data, small(seed), progress=False, finger_workers=workers)
+        states.append(model.state_dict())
+    for key, value in states[0].items():  # the same seed on 1 and 2 finger threads
         torch.testing.assert_close(states[1][key], value, rtol=0, atol=0)
     assert not torch.equal(states[0]["ik.0.weight"], states[2]["ik.0.weight"])
     assert torch.get_num_threads() == threads  # training ran on one thread, then restored
@@ -289,19 +290,35 @@ def test_per_finger_layers_give_the_bits_of_one_batched_matmul_on_finger_major_r
             if isinstance(layer, training.FingerLinear):
                 h = torch.baddbmm(layer.bias, h, layer.weight)
             elif isinstance(layer, training.FingerBatchNorm):
-                flat = torch.nn.BatchNorm1d.forward(layer, h.transpose(0, 1).reshape(2048, -1))
-                h = flat.reshape(2048, 4, 128).transpose(0, 1)
+                rows = h.shape[1]
+                flat = torch.nn.BatchNorm1d.forward(layer, h.transpose(0, 1).reshape(rows, -1))
+                h = flat.reshape(rows, 4, 128).transpose(0, 1)
             else:
                 h = layer(h)
         return h.transpose(0, 1)
 
     outputs, grads = [], []
-    for forward in (net, finger_major):
-        out = forward(x)
-        outputs.append(out)
-        grads.append(torch.autograd.grad(out.square().sum(), [x, *net.parameters()]))
-    assert torch.equal(outputs[0], outputs[1])
-    assert all(torch.equal(a, b) for a, b in zip(*grads, strict=True))
+    for forward, workers in ((finger_major, 1), (net, 1), (net, 2), (net, 3)):
+        with training.finger_threads(workers):
+            out = forward(x)
+            outputs.append(out)
+            grads.append(torch.autograd.grad(out.square().sum(), [x, *net.parameters()]))
+    for out, grad in zip(outputs[1:], grads[1:], strict=True):
+        assert torch.equal(out, outputs[0])
+        assert all(torch.equal(a, b) for a, b in zip(grad, grads[0], strict=True))
+    net.eval()  # a retargeter's steps, outside autograd: a few rows, where per-finger GEMMs
+    with torch.no_grad():  # round otherwise
+        for rows in (1, 2, 3, 7, 64):
+            tips = torch.randn(rows, 4, 3)
+            assert torch.equal(net(tips), finger_major(tips))
+
+
+def test_finger_threads_must_be_at_least_one():
+    with (
+        pytest.raises(ValueError, match="finger threads must be >= 1, got 0"),
+        training.finger_threads(0),
+    ):
+        pass
 
 
 def test_keeping_freed_memory_changes_no_number(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
@@ -312,6 +329,22 @@ def test_keeping_freed_memory_changes_no_number(tmp_path: Path, monkeypatch: pyt
     monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / "plain"))
     plain = train_geort(kin, data, small(0), progress=False).state_dict()
     assert all(torch.equal(kept[k], plain[k]) for k in kept)
+
+
+def test_a_neural_fk_prepared_first_gives_the_map_trained_at_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
+    """``prepare_robot`` (the gallery calls it before the data exist) fills the FK cache alone;
+    the map trained after it is the one trained in one go, bit for bit."""
+    kin, data, config = kinematics("leap_ur5e"), human_keypoints(300, 3), small(0)
+    monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / "once"))
+    once = train_geort(kin, data, config, progress=False).state_dict()
+    monkeypatch.setenv("BENCH_CACHE_DIR", str(tmp_path / "staged"))
+    GeoRTRetargeter.prepare_robot(kin, training=asdict(config), progress=False)
+    assert training.fk_path(kin, config).is_file()
+    assert not training.model_path(kin, data, config).is_file()
+    staged = train_geort(kin, data, config, progress=False).state_dict()
+    assert all(torch.equal(once[k], staged[k]) for k in once)
 
 
 # -- registry, config and the retargeter ---------------------------------------------------------
