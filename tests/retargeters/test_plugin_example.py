@@ -6,6 +6,7 @@ import contextlib
 import importlib.util
 import json
 import os
+import shutil
 import subprocess
 import sys
 import types
@@ -58,16 +59,19 @@ print(json.dumps({
 
 @contextlib.contextmanager
 def installed_aside(folder: Path, target: Path) -> Iterator[dict[str, str]]:
-    """The package in ``folder``, pip-installed into ``target`` (not into this environment,
-    which tests on other workers share); yields the environment of a subprocess that sees it
-    (``target`` on its ``PYTHONPATH``: its modules and its entry points)."""
+    """A copy of the package in ``folder``, pip-installed into ``target`` (not into this
+    environment, which tests on other workers share); yields the environment of a subprocess
+    that sees it (``target`` on its ``PYTHONPATH``: its modules and its entry points)."""
     pip = subprocess.run([sys.executable, "-m", "pip", "--version"], capture_output=True)
     if pip.returncode != 0:
         pytest.skip(f"pip is not available in {sys.executable}; cannot install {folder.name}")
     command = [sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(target)]
     if importlib.util.find_spec("setuptools") is not None:
         command.append("--no-build-isolation")  # build offline with the installed setuptools
-    install = subprocess.run([*command, str(folder)], capture_output=True, text=True)
+    source = shutil.copytree(  # a build writes beside its sources: not into the checkout
+        folder, target / "_source", ignore=shutil.ignore_patterns("build", "*.egg-info")
+    )
+    install = subprocess.run([*command, str(source)], capture_output=True, text=True)
     assert install.returncode == 0, install.stdout + install.stderr
     path = os.pathsep.join(filter(None, [str(target), os.environ.get("PYTHONPATH")]))
     yield {**os.environ, "PYTHONPATH": path}
