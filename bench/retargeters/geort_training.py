@@ -784,8 +784,9 @@ def freed_memory_kept(threshold: int = 1 << 30) -> Iterator[None]:
     threshold, back to the kernel (both 128 KiB at start). A GeoRT step allocates and frees
     activations of several MB each, so every step page-faulted them in again (about 9.5 M
     minor faults and 37 s of system time in one LEAP training). Raising both thresholds keeps
-    the pages for reuse; afterwards they are set back to 128 KiB and the heap is trimmed.
-    Numbers are unchanged (it only moves where memory comes from). A no-op without glibc.
+    the pages for reuse; afterwards both are set back to 128 KiB (glibc's start values; its
+    own later raising of the mmap threshold stays off) and the heap is trimmed. Numbers are
+    unchanged (it only moves where memory comes from). A no-op without glibc.
     """
     name = ctypes.util.find_library("c")
     libc = ctypes.CDLL(name) if name else None
@@ -793,7 +794,7 @@ def freed_memory_kept(threshold: int = 1 << 30) -> Iterator[None]:
         yield
         return
     trim, mmap = -1, -3  # M_TRIM_THRESHOLD, M_MMAP_THRESHOLD (malloc.h)
-    libc.mallopt(mmap, min(threshold, 1 << 25))  # glibc caps the mmap threshold at 32 MiB
+    libc.mallopt(mmap, min(threshold, 1 << 25))  # 32 MiB: its documented limit on 64 bits
     libc.mallopt(trim, threshold)
     try:
         yield
