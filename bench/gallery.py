@@ -14,9 +14,10 @@ physics, budget ``cpu``), into ``--out`` (default ``docs/figures/gallery``):
 
 Episodes are run as their cells would run them (:func:`bench.harness.cells.evaluate_demonstration`)
 and filmed from their recorded states (:mod:`bench.eval.film`). A method that learns from the
-train split (GeoRT) is trained in a second process while the home pictures and the other
-methods' episodes are made, so a cold cache costs its training once, on the other core; the
-map is the one its cells use (the same cache entry).
+train split (GeoRT) is trained in a second process, its robot-only part while the data are
+made and the rest while the home pictures and the other methods' episodes are made, so a cold
+cache costs its training once, on the other core; the map is the one its cells use (the same
+cache entry).
 
     python -m bench.gallery [--out DIR] [--episodes N] [overrides ...]
 """
