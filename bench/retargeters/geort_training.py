@@ -751,7 +751,7 @@ def _training_process(threads: int, finger_workers: int | None) -> Iterator[None
     up to 2, the CPUs there are) and freed memory kept; all restored afterwards."""
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
-    workers = finger_workers or min(2, os.cpu_count() or 1)
+    workers = min(2, os.cpu_count() or 1) if finger_workers is None else finger_workers
     try:
         with torch.random.fork_rng(), freed_memory_kept(), finger_threads(workers):
             yield
