@@ -362,9 +362,14 @@ def test_fingers_never_snap(clean_motion: list[HandMotion]) -> None:
     assert tips.max() <= 1.5, f"{np.sum(tips > 1.5)} demonstrations are faster"
 
 
-def test_noisy_fingertips_stay_below_human_peak_speed(noisy_demos: list[Demonstration]) -> None:
-    speeds = [hand_motion(d.keypoints, d.fps).tip_speed.max() for d in noisy_demos]
-    assert max(speeds) <= 1.5
+def test_noisy_fingertip_speed_is_human(noisy_demos: list[Demonstration]) -> None:
+    """Fingertip speed in the wrist frame: p99 in 0.5-1.5 m/s, no frame above 1.5 m/s.
+
+    Before every joint moved at its own pace the p99 was 0.40 m/s (a hand with one clock).
+    """
+    speeds = np.concatenate([hand_motion(d.keypoints, d.fps).tip_speed for d in noisy_demos])
+    assert speeds.max() <= 1.5
+    assert 0.5 <= np.percentile(speeds, 99) <= 1.5, np.percentile(speeds, 99)
 
 
 def test_joint_angles_span_human_ranges(noisy_demos: list[Demonstration]) -> None:

@@ -29,10 +29,13 @@ Phases (durations drawn per trajectory):
    rotation following ``s²`` so it starts after the object clears the table;
 6. hold until the trajectory lasts 3-6 s.
 
-Every finger move lasts long enough that its fastest joint peaks at a speed ω drawn per
-trajectory from ``joint_speed_range`` (3.5-4.4 rad/s, under 0.15 rad a frame at 30 fps):
-``T = 1.875 max|Δq| / ω`` for the minimum-jerk moves, the same with the closing path's
-joint span for the closure; a reach lengthens when its finger moves need longer.
+Finger moves run at a peak joint speed ω drawn per trajectory from ``joint_speed_range``
+(3.9-4.3 rad/s, under 0.15 rad a frame at 30 fps), each at its own pace. In the opening and
+the shaping every joint moves for ``T_j = 1.875 |Δq_j| / ω`` (its minimum-jerk peak at ω),
+the joints of a finger centred on the middle of its longest move; in the closure every
+finger walks its path for ``T_f = 1.875 s_f / ω`` (``s_f`` its path's joint span, at least
+0.15 s), all fingers ending together. A joint or finger with less to travel is done sooner;
+a reach lengthens when its finger moves need longer.
 
 The object rests until the hand takes it and then moves rigidly with the
 wrist: ``T_obj(t) = T_wrist(t) · T_wrist(t_c)⁻¹ · T_obj(t_c)`` for t after the
@@ -87,7 +90,7 @@ from bench.paths import cache_dir, content_key
 
 log = logging.getLogger(__name__)
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """Bumped whenever the generated data change; part of the cache key."""
 _MAX_TRIES = 20
 _FLAT_HAND = couple_dip(
@@ -138,11 +141,12 @@ class SyntheticConfig:
         reach_distance_range: How much farther from the object's centre of mass than the
             pre-grasp wrist the reach starts (at most 38 cm from it).
         reach_speed_range: Peak wrist speed of the reach, m/s.
-        joint_speed_range: Peak angular speed of the fastest finger joint in a finger move,
-            rad/s (the moves last long enough to stay below it).
+        joint_speed_range: Range of the peak joint speed ω of the finger moves, rad/s (each
+            joint of the opening and shaping and each finger's fastest closing joint peaks
+            at ω).
         rest_range: Duration of the still hand before the reach, s.
-        min_close: Shortest duration of the closure, s (longer when the joints must move
-            farther than ``joint_speed_range`` allows).
+        min_close: Shortest duration of a finger's closure, s (longer when its joints must
+            move farther than ``joint_speed_range`` allows).
         carry_yaw_max: Largest yaw of the hand while carrying.
         carry_tilt_max: Largest tilt of the hand while carrying.
         duration_range: Range of the trajectory length, s.
@@ -162,7 +166,7 @@ class SyntheticConfig:
     object_y_range: tuple[float, float] = (-0.10, 0.10)
     reach_distance_range: tuple[float, float] = (0.14, 0.24)
     reach_speed_range: tuple[float, float] = (0.4, 0.8)
-    joint_speed_range: tuple[float, float] = (3.5, 4.4)
+    joint_speed_range: tuple[float, float] = (3.9, 4.3)
     rest_range: tuple[float, float] = (0.3, 0.8)
     min_close: float = 0.15
     carry_yaw_max: float = math.radians(25.0)
@@ -304,19 +308,22 @@ def _plan(
     profile = np.linalg.norm((pre - start) + np.pi * np.cos(np.pi * s)[:, None] * arc, axis=1)
     peak = float(np.max(profile * np.gradient(s, tau)))
     # The fingers: rest pose -> widest aperture -> preshape during the reach, then the closure.
-    # A min-jerk move of the joints by Δq over T peaks at 1.875 max|Δq| / T, held below ω.
+    # A min-jerk move by Δq over T peaks at 1.875 |Δq| / T: every joint of the opening and the
+    # shaping peaks at ω, the joints of a finger centred on one middle; every finger walks its
+    # closing path with its fastest joint at ω. What has less to travel is done sooner.
     omega = rng.uniform(*config.joint_speed_range)
     rest_pose = _rest_pose(grasp, rng)
     widest = clip_joints(grasp.preshape + rng.uniform(0.2, 0.6) * (_FLAT_HAND - grasp.preshape))
-    opening = _move_time(widest - rest_pose, omega)
-    shaping = _move_time(grasp.preshape - widest, omega)
-    closing = max(_path_joint_span(path) for path in grasp.paths)
-    reach = max(0.4, peak / rng.uniform(*config.reach_speed_range), opening + shaping)
+    opening = _move_times(widest - rest_pose, omega)
+    shaping = _move_times(grasp.preshape - widest, omega)
+    spans = np.array([_path_joint_span(path) for path in grasp.paths])
+    closing = np.maximum(config.min_close, _move_times(spans, omega))
+    reach = max(0.4, peak / rng.uniform(*config.reach_speed_range), opening.max() + shaping.max())
     timing = _Timing(
         rest=rng.uniform(*config.rest_range),
         reach=reach,
         approach=rng.uniform(0.3, 0.5),
-        close=max(config.min_close, _move_time(closing, omega)),
+        close=float(closing.max()),
         hold=rng.uniform(0.1, 0.3),
         lift=rng.uniform(1.0, 2.0),
         end=0.0,
@@ -331,20 +338,17 @@ def _plan(
     t_reach, t_app, t_close, _, t_lift, _ = timing.starts
     s_reach = min_jerk((t - t_reach) / timing.reach)
     s_app = min_jerk((t - t_app) / timing.approach)
-    s_close = min_jerk((t - t_close) / timing.close)
     s_lift = min_jerk((t - t_lift) / timing.lift)
-    # Opening right after the reach starts, the widest aperture held, shaping just before it ends.
-    s_open = min_jerk((t - t_reach) / opening)
-    s_shape = min_jerk((t - (t_app - shaping)) / shaping)
+    # Opening right after the reach starts, the widest aperture held, shaping just before the
+    # approach, (T, 20); every finger's closure ends with the closing phase, (T, 5).
+    s_open = _finger_moves(t, opening, start=t_reach)
+    s_shape = _finger_moves(t, shaping, end=t_app)
+    s_close = min_jerk((t[:, None] - (t_close + timing.close - closing)) / closing)
 
     wrist = start + s_reach[:, None] * (pre - start) + np.sin(np.pi * s_reach)[:, None] * arc
     wrist = wrist + s_app[:, None] * (pos_g - pre)
     rot = _slerp(rot_0, rot_g, s_reach)
-    reaching = (
-        rest_pose
-        + s_open[:, None] * (widest - rest_pose)
-        + s_shape[:, None] * (grasp.preshape - widest)
-    )
+    reaching = rest_pose + s_open * (widest - rest_pose) + s_shape * (grasp.preshape - widest)
     joints = np.where((t < t_close)[:, None], reaching, grasp.closing_joints(s_close))
 
     height = rng.uniform(*config.lift_height_range)
@@ -369,12 +373,25 @@ def _plan(
     return timing, motion
 
 
-def _move_time(delta: np.ndarray | float, omega: float) -> float:
-    """Duration of a min-jerk joint move by ``delta`` whose fastest joint peaks at ``omega``.
+def _move_times(delta: np.ndarray, omega: float) -> np.ndarray:
+    """Durations of min-jerk moves by ``delta`` (elementwise) that peak at ``omega``.
 
-    ``T = 1.875 · max|Δq| / ω``, the peak of ``Δq · s'(t/T) / T``; at least 0.1 s.
+    ``T = 1.875 · |Δq| / ω``, the peak of ``Δq · s'(t/T) / T``; at least 0.1 s.
     """
-    return max(0.1, 1.875 * float(np.max(np.abs(delta))) / omega)
+    return np.maximum(0.1, 1.875 * np.abs(delta) / omega)
+
+
+def _finger_moves(
+    t: np.ndarray, durations: np.ndarray, *, start: float | None = None, end: float | None = None
+) -> np.ndarray:
+    """(T, 20) min-jerk fractions of one move per joint lasting (20,) ``durations``.
+
+    The joints of a finger share the middle of their moves, that of its longest move, which
+    starts at ``start`` (or ends at ``end``): ``s_j(t) = s((t − m_f + T_j/2) / T_j)``.
+    """
+    window = np.repeat(durations.reshape(-1, 4).max(axis=1), 4)
+    middle = start + window / 2 if end is None else end - window / 2
+    return min_jerk((t[:, None] - (middle - durations / 2)) / durations)
 
 
 def _path_joint_span(path: np.ndarray) -> float:

@@ -379,10 +379,11 @@ class Grasp:
         return np.concatenate([path[-1] for path in self.paths])
 
     def closing_joints(self, fraction: np.ndarray) -> np.ndarray:
-        """Joint angles at ``fraction`` ∈ [0, 1] of each chain's closing path; (T, 20).
+        """Joint angles at (T, 5) ``fraction`` ∈ [0, 1] of each chain's closing path; (T, 20).
 
-        Every chain moves along its piecewise-linear path at constant joint-space speed,
-        so ``fraction = 1`` is the final grasp and every pose lies on the swept path.
+        Column c is chain c's fraction. Every chain moves along its piecewise-linear path at
+        constant joint-space speed, so ``fraction = 1`` is the final grasp and every pose
+        lies on the swept path.
         """
         fraction = np.clip(np.asarray(fraction, dtype=float), 0.0, 1.0)
         out = np.zeros((len(fraction), NUM_JOINTS))
@@ -392,7 +393,7 @@ class Grasp:
             if arc[-1] <= 0.0:
                 out[:, chain_joints(chain)] = path[0]
                 continue
-            target = fraction * arc[-1]
+            target = fraction[:, chain] * arc[-1]
             for j in range(4):
                 out[:, 4 * chain + j] = np.interp(target, arc, path[:, j])
         return out
