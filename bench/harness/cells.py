@@ -44,7 +44,7 @@ from bench.eval.selection import (  # noqa: F401 (SPLIT_SETS re-exported)
 )
 from bench.eval.task import build_task
 from bench.fingerprint import code_fingerprint
-from bench.harness.methods import make_controller, method_entry, method_origin
+from bench.harness.methods import make_controller, method_entry, method_origin, seeded_training
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, PreparedData, data_settings, prepare_data
 from bench.policies.ppo.training import result_settings
@@ -94,12 +94,15 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
         CalibrationError: the embodiment's palm calibration is missing or malformed.
     """
     spec = EMBODIMENTS.get(cell.embodiment)
+    method_config = dict(setup.methods.get(cell.method, {}))
+    if method_entry(cell.method).needs_training_data:  # the map's seed as it is trained
+        method_config = seeded_training(method_entry(cell.method), method_config, cell.seed)
     return {
         "cell": asdict(cell),
         "embodiment_spec": repr(spec),
         # the palm correspondence of the wrist-tracking retargeters, part of the embodiment
         "calibration": load_calibration(spec).key(),
-        "method_config": dict(setup.methods.get(cell.method, {})),
+        "method_config": method_config,
         "method_origin": method_origin(cell.method),
         "data": data_settings(setup.data),
         "scene": scene_settings(setup.scene),

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
-from dataclasses import is_dataclass
+from dataclasses import fields, is_dataclass
 from importlib.metadata import entry_points, version
 from typing import Any, get_type_hints
 
@@ -222,13 +222,35 @@ def make_controller(name: str, params: Mapping[str, Any], context: MethodContext
     """The controller of method ``name`` built with ``params`` (its ``methods.<name>`` config).
 
     Retargeters that learn from human data (``needs_training_data``) get the train split's
-    keypoints, and the budget's ``training.<name>`` sizes (:func:`method_options`).
+    keypoints, the budget's ``training.<name>`` sizes (:func:`method_options`) and a training
+    seed offset by the cell's (:func:`seeded_training`).
     """
     entry = method_entry(name)
     options = method_options(entry, params, context.budget)
     if entry.needs_training_data:
         options["human_keypoints"] = training_keypoints(context.data)
+        options = seeded_training(entry, options, context.seed)
     return entry.build(context, **options)
+
+
+def seeded_training(entry: MethodEntry, options: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """``options`` of a retargeter that learns, its ``training.seed`` offset by the cell's ``seed``.
+
+    Each seed of a sweep trains its own map, as it trains its own policy, so pooling seeds
+    pools the map's training randomness too: map seed = ``methods.<name>.training.seed`` +
+    cell seed (0 for the main job's seed 0). Options whose ``training`` dataclass has no
+    ``seed`` field are returned unchanged.
+    """
+    hints = get_type_hints(entry.config_class) if entry.config_class else {}
+    training_class = hints.get("training")
+    if not is_dataclass(training_class):
+        return dict(options)
+    defaults = {f.name: f.default for f in fields(training_class)}
+    if "seed" not in defaults:
+        return dict(options)
+    training = dict(options.get("training") or {})
+    training["seed"] = int(training.get("seed", defaults["seed"])) + seed
+    return {**options, "training": training}
 
 
 def prepare_robot(

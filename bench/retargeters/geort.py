@@ -12,9 +12,10 @@ the origin of the robot side of the map, on the α-scaled human palm centre. Han
 finger chain contains (Shadow's wrist WRJ1/WRJ2) are held at their home value; Shadow's
 little-finger metacarpal LFJ5 lies on the little finger's chain and is mapped with it.
 
-The map is trained once per embodiment and training set (:func:`train_geort`, cached); pass a
-trained ``model`` or the training keypoints (``human_keypoints``, e.g. every frame of the
-``train`` split) to build the retargeter.
+The map is trained once per embodiment, training set and ``training.seed`` (:func:`train_geort`,
+cached; in a cell the harness adds the cell's seed to it); pass a trained ``model`` or the
+training keypoints (``human_keypoints``, e.g. every frame of the ``train`` split) to build the
+retargeter.
 """
 
 from __future__ import annotations

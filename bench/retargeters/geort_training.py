@@ -87,6 +87,7 @@ class GeoRTConfig:
 
     Attributes:
         seed: Seeds FK sampling, initialisation and batching (training is deterministic per seed).
+            In a cell the harness adds the cell's seed, so each seed trains its own map.
         hidden: Width of both hidden layers.
         fk_samples: Uniform joint samples of the neural-FK data set (GeoRT: 100k).
         fk_epochs, fk_batch_size, fk_lr: Neural-FK training, Adam on MSE (GeoRT: 200 epochs

@@ -1,6 +1,7 @@
 # GeoRT (Yin et al. 2025): one key per field of bench.retargeters.geort.GeoRTRetargeterConfig,
 # same defaults (tests/retargeters/test_geort.py checks they match). The map is trained once per
-# embodiment and training set (the train split's human keypoints) and cached under
+# embodiment, training set (the train split's human keypoints) and seed (training.seed plus the
+# cell's seed: each seed of a sweep trains its own map) and cached under
 # $BENCH_CACHE_DIR/geort/<embodiment>/.
 control_rate: 10.0
 step_factor: 1.2

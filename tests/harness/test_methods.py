@@ -15,6 +15,7 @@ from bench.harness.methods import (
     listed_method_configs,
     method_configs,
     method_entry,
+    seeded_training,
 )
 from bench.paths import REPO_ROOT
 from bench.policies import POLICIES
@@ -115,6 +116,22 @@ def test_a_plugins_plain_policy_factory_is_read_as_an_entry(monkeypatch):
     entry = method_entry("plain_policy")
     assert (entry.kind, entry.build, entry.config_class) == ("policy", factory, PositionConfig)
     assert entry.training_class is None and entry.select_demonstrations is subset
+
+
+def test_each_seed_trains_its_own_map():
+    """GeoRT's map seed is its configured training seed plus the cell's seed."""
+    geort = method_entry("geort")
+    options = {"training": {"epochs": 2}, "wrist_iterations": 3}
+    assert seeded_training(geort, options, 2) == {
+        "training": {"epochs": 2, "seed": 2},
+        "wrist_iterations": 3,
+    }
+    assert seeded_training(geort, {"training": {"seed": 5}}, 1)["training"] == {"seed": 6}
+    assert seeded_training(geort, {}, 0) == {"training": {"seed": 0}}
+    assert options == {"training": {"epochs": 2}, "wrist_iterations": 3}  # not changed
+    # Options whose training has no seed (or that have no training) are left as they are.
+    position = method_entry("position")
+    assert seeded_training(position, {"norm_delta": 0.0}, 3) == {"norm_delta": 0.0}
 
 
 def test_an_unknown_method_lists_every_method():
