@@ -27,17 +27,19 @@ from . import example_embodiments, registered
 LEAP_YAML = EMBODIMENT_CONF_DIR / "leap_ur5e.yaml"
 EXAMPLE = next(p for p in example_embodiments() if p.stem == "leap_gen3")
 
-# The main job's cell keys before the built-in embodiments moved from Python modules to YAML
-# (8657f3e): the same specs, so the same keys and the same stored cells.
+# The main job's cell keys. The built-in embodiments' move from Python modules to YAML (8657f3e)
+# kept them (the same specs, so the same keys and stored cells); the data and the calibrations
+# are in them too, so they were re-pinned at generator 4 with its refit calibrations (ff0a386),
+# the cells of the README's main-job table.
 MAIN_JOB_KEYS = {
-    ("dexpilot", "test_seen"): "722fc69bbeb646a3",
-    ("dexpilot", "test_unseen"): "55990068611137f8",
-    ("geort", "test_seen"): "e76043a84f962bd2",
-    ("geort", "test_unseen"): "7d4a32bfad81d862",
-    ("position", "test_seen"): "db9e39a9277d69ad",
-    ("position", "test_unseen"): "b859c2f1d4418a95",
-    ("vector", "test_seen"): "556d1e7cd7e6fb7a",
-    ("vector", "test_unseen"): "594af66065819e2d",
+    ("dexpilot", "test_seen"): "7426ed930d0017d6",
+    ("dexpilot", "test_unseen"): "a577e832a55fae79",
+    ("geort", "test_seen"): "4b12c18faa33fb05",
+    ("geort", "test_unseen"): "24a9b8d6b434260d",
+    ("position", "test_seen"): "3afa4edc94376e3c",
+    ("position", "test_unseen"): "ba59a1a4f7a11ac0",
+    ("vector", "test_seen"): "5623f25e150c4053",
+    ("vector", "test_unseen"): "9d1239856c775a8d",
 }
 
 
