@@ -44,7 +44,7 @@ from bench.eval.selection import (  # noqa: F401 (SPLIT_SETS re-exported)
 )
 from bench.eval.task import build_task
 from bench.fingerprint import code_fingerprint
-from bench.harness.methods import make_controller, method_entry, method_origin, seeded_training
+from bench.harness.methods import make_controller, method_entry, method_origin, training_seed
 from bench.human.demonstration import Demonstration
 from bench.human.pipeline import DataConfig, PreparedData, data_settings, prepare_data
 from bench.policies.ppo.training import result_settings
@@ -94,10 +94,9 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
         CalibrationError: the embodiment's palm calibration is missing or malformed.
     """
     spec = EMBODIMENTS.get(cell.embodiment)
+    entry = method_entry(cell.method)
     method_config = dict(setup.methods.get(cell.method, {}))
-    if method_entry(cell.method).needs_training_data:  # the map's seed as it is trained
-        method_config = seeded_training(method_entry(cell.method), method_config, cell.seed)
-    return {
+    config = {
         "cell": asdict(cell),
         "embodiment_spec": repr(spec),
         # the palm correspondence of the wrist-tracking retargeters, part of the embodiment
@@ -116,6 +115,10 @@ def cell_config(cell: Cell, setup: Setup) -> dict[str, Any]:
         },
         "variant": setup.variant,
     }
+    map_seed = training_seed(entry, method_config, cell.seed) if entry.needs_training_data else None
+    if map_seed is not None:  # the seed a learned retargeter's map is trained with
+        config["training_seed"] = map_seed
+    return config
 
 
 def _demo_seed(seed: int, demo_id: str) -> list[int]:

@@ -233,24 +233,32 @@ def make_controller(name: str, params: Mapping[str, Any], context: MethodContext
     return entry.build(context, **options)
 
 
-def seeded_training(entry: MethodEntry, options: Mapping[str, Any], seed: int) -> dict[str, Any]:
-    """``options`` of a retargeter that learns, its ``training.seed`` offset by the cell's ``seed``.
-
-    Each seed of a sweep trains its own map, as it trains its own policy, so pooling seeds
-    pools the map's training randomness too: map seed = ``methods.<name>.training.seed`` +
-    cell seed (0 for the main job's seed 0). Options whose ``training`` dataclass has no
-    ``seed`` field are returned unchanged.
-    """
+def training_seed(entry: MethodEntry, options: Mapping[str, Any], seed: int) -> int | None:
+    """The seed a retargeter that learns trains with in a cell of ``seed``: its
+    ``methods.<name>.training.seed`` + ``seed``; None when its ``training`` options have no
+    ``seed`` field (or it has no ``training`` options)."""
     hints = get_type_hints(entry.config_class) if entry.config_class else {}
     training_class = hints.get("training")
     if not is_dataclass(training_class):
-        return dict(options)
+        return None
     defaults = {f.name: f.default for f in fields(training_class)}
     if "seed" not in defaults:
+        return None
+    return int((options.get("training") or {}).get("seed", defaults["seed"])) + seed
+
+
+def seeded_training(entry: MethodEntry, options: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """``options`` of a retargeter that learns, with the training seed of a cell of ``seed``.
+
+    Each seed of a sweep trains its own map, as it trains its own policy, so pooling seeds
+    pools the map's training randomness too: map seed = ``methods.<name>.training.seed`` +
+    cell seed (:func:`training_seed`; 0 for the main job's seed 0). Options whose
+    ``training`` has no ``seed`` field are returned unchanged.
+    """
+    map_seed = training_seed(entry, options, seed)
+    if map_seed is None:
         return dict(options)
-    training = dict(options.get("training") or {})
-    training["seed"] = int(training.get("seed", defaults["seed"])) + seed
-    return {**options, "training": training}
+    return {**options, "training": {**(options.get("training") or {}), "seed": map_seed}}
 
 
 def prepare_robot(

@@ -10,12 +10,14 @@ from dataclasses import is_dataclass
 import pytest
 
 from bench.errors import UnknownNameError
+from bench.harness.cells import Cell, Setup, cell_config
 from bench.harness.methods import (
     known_methods,
     listed_method_configs,
     method_configs,
     method_entry,
     seeded_training,
+    training_seed,
 )
 from bench.paths import REPO_ROOT
 from bench.policies import POLICIES
@@ -132,6 +134,25 @@ def test_each_seed_trains_its_own_map():
     # Options whose training has no seed (or that have no training) are left as they are.
     position = method_entry("position")
     assert seeded_training(position, {"norm_delta": 0.0}, 3) == {"norm_delta": 0.0}
+    assert (training_seed(geort, {"training": {"seed": 5}}, 1), training_seed(position, {}, 1)) == (
+        6,
+        None,
+    )
+
+
+def test_the_cell_key_holds_the_maps_seed_and_rebuilds_to_itself():
+    """Seeds of a GeoRT cell differ in ``training_seed``; the stored ``method_config`` is the
+    configured one, so a cell rebuilt from its stored config (``bench.verify``) keys the same."""
+    setup = Setup(methods={"geort": {"training": {"seed": 0}}, "position": {}})
+    configs = [
+        cell_config(Cell(embodiment="leap_ur5e", method="geort", split="test_seen", seed=s), setup)
+        for s in (0, 2)
+    ]
+    assert [c["training_seed"] for c in configs] == [0, 2]
+    assert configs[1]["method_config"] == {"training": {"seed": 0}}
+    assert "training_seed" not in cell_config(
+        Cell(embodiment="leap_ur5e", method="position", split="test_seen", seed=2), setup
+    )
 
 
 def test_an_unknown_method_lists_every_method():
