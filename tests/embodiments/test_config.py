@@ -30,12 +30,12 @@ EXAMPLE = next(p for p in example_embodiments() if p.stem == "leap_gen3")
 # The main job's cell keys. The built-in embodiments' move from Python modules to YAML (8657f3e)
 # kept them (the same specs, so the same keys and stored cells); the data and the calibrations
 # are in them too, so they were re-pinned at generator 4 with its refit calibrations (ff0a386),
-# the cells of the README's main-job table.
+# the cells of the README's main-job table; GeoRT's hold the seed of its map (training_seed).
 MAIN_JOB_KEYS = {
     ("dexpilot", "test_seen"): "7426ed930d0017d6",
     ("dexpilot", "test_unseen"): "a577e832a55fae79",
-    ("geort", "test_seen"): "4b12c18faa33fb05",
-    ("geort", "test_unseen"): "24a9b8d6b434260d",
+    ("geort", "test_seen"): "7bc9d1767a2c4433",
+    ("geort", "test_unseen"): "63781e3c08ac7edb",
     ("position", "test_seen"): "3afa4edc94376e3c",
     ("position", "test_unseen"): "ba59a1a4f7a11ac0",
     ("vector", "test_seen"): "5623f25e150c4053",
