@@ -177,9 +177,7 @@ def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[s
                 "size its training. Remove the entry; budgets size the training of: "
                 f"{', '.join(trained_retargeters())}, and the policies."
             )
-        sizes_class = (
-            get_type_hints(entry.config_class).get("training") if entry.config_class else None
-        )
+        sizes_class = training_options_class(entry)
         if not is_dataclass(sizes_class):
             raise ConfigError(
                 f"budget.training.{name}: method '{name}' has no 'training' options (a "
@@ -188,6 +186,12 @@ def check_method_options(name: str, params: Mapping[str, Any], budget: Mapping[s
         dataclass_from_cfg(
             sizes_class, budget_training_options(options, node), f"budget.training.{name}"
         )
+
+
+def training_options_class(entry: MethodEntry) -> type | None:
+    """The type of a method's ``training`` options (a field of its ``config_class``); None
+    when it has none."""
+    return get_type_hints(entry.config_class).get("training") if entry.config_class else None
 
 
 def trained_retargeters() -> list[str]:
@@ -237,8 +241,7 @@ def training_seed(entry: MethodEntry, options: Mapping[str, Any], seed: int) -> 
     """The seed a retargeter that learns trains with in a cell of ``seed``: its
     ``methods.<name>.training.seed`` + ``seed``; None when its ``training`` options have no
     ``seed`` field (or it has no ``training`` options)."""
-    hints = get_type_hints(entry.config_class) if entry.config_class else {}
-    training_class = hints.get("training")
+    training_class = training_options_class(entry)
     if not is_dataclass(training_class):
         return None
     defaults = {f.name: f.default for f in fields(training_class)}
